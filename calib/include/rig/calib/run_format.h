@@ -1,0 +1,128 @@
+// rig-run/1 recorded-run directory and rig-calibration/1 file: the types,
+// the reader and a streaming writer. The contract is proto/rig-run-format.md
+// (a copy of the shared spec); follow it to the letter.
+#pragma once
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "rig/calib/earth.h"
+#include "rig/calib/imu_errors.h"
+#include "rig/calib/rotation.h"
+
+namespace rig {
+
+/// Bad input (a file, a line, a field): the message names it and the fix.
+/// Tools turn it into one line on stderr and exit code 2.
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class Geometry { horizontal, vertical };
+
+/// C_bn of a three-axis turntable (spec "Frames and conventions"); angles (rad).
+inline Mat3 table_C_bn(Geometry g, double psi0, double outer, double middle, double inner) {
+  return g == Geometry::horizontal ? Mat3(Rz(psi0) * Rx(outer) * Rz(middle) * Ry(inner))
+                                   : Mat3(Rz(psi0) * Rz(outer) * Rx(middle) * Ry(inner));
+}
+
+/// run.json
+struct RunInfo {
+  Site site;                       ///< gravity and Earth rate resolved (given or standard)
+  bool gravity_given = false;      ///< run.json carried gravity_mps2
+  bool earth_rate_given = false;   ///< run.json carried earth_rate_dph
+  Geometry geometry = Geometry::horizontal;
+  double base_azimuth_rad = 0.0;   ///< psi0: base rotation about Up (rad)
+  double imu_rate_hz = 200.0;      ///< nominal IMU sample rate (Hz)
+};
+
+/// One imu.csv row: increments over (t_previous, t_s].
+struct ImuSample {
+  double t_s;      ///< end of the interval, sensor time (s)
+  Vec3 dtheta_b;   ///< integral of w_ib_b over the interval, body (rad)
+  Vec3 dv_b;       ///< integral of f_b over the interval, body (m/s)
+};
+
+/// One table.csv row: the turntable's own readings.
+struct TableSample {
+  double t_s;      ///< sensor time (s)
+  Vec3 angle_rad;  ///< outer, middle, inner angle as reported (rad), unwrapped by the reader
+};
+
+/// One steps.csv row; all times sensor time (s).
+struct StepWindow {
+  int step = 0;
+  double align_start_s = 0, rotate_start_s = 0, rotate_end_s = 0, dwell_end_s = 0;
+};
+
+struct Run {
+  std::filesystem::path dir;
+  RunInfo info;
+  std::vector<ImuSample> imu;
+  std::vector<TableSample> table;
+  std::vector<StepWindow> steps;
+};
+
+/// Reads and validates a run directory. Throws InputError naming
+/// file:line and the fix. Table angles come back unwrapped (continuous).
+Run read_run(const std::filesystem::path& dir);
+RunInfo read_run_info(const std::filesystem::path& run_json);
+std::vector<ImuSample> read_imu_csv(const std::filesystem::path& file, double rate_hz);
+std::vector<TableSample> read_table_csv(const std::filesystem::path& file);
+std::vector<StepWindow> read_steps_csv(const std::filesystem::path& file);
+
+/// Unwraps table angles in place: a jump of more than 180 deg between two
+/// readings is taken as a wrap of the [0, 360) range.
+void unwrap_table_angles(std::vector<TableSample>& table);
+
+/// Writes a run directory as it is recorded: run.json at open, then rows
+/// appended through buffered files; flush() pushes them to the kernel so a
+/// crash loses only what came after the last flush.
+class RunWriter {
+ public:
+  /// Creates `dir` (and parents). Throws InputError if it cannot be written.
+  RunWriter(const std::filesystem::path& dir, const RunInfo& info, bool write_gravity = true,
+            bool write_earth_rate = true);
+  ~RunWriter();
+  RunWriter(const RunWriter&) = delete;
+  RunWriter& operator=(const RunWriter&) = delete;
+
+  void append_imu(const ImuSample& s);
+  /// Angles in rad; written in degrees as the spec says.
+  void append_table(double t_s, const Vec3& angle_rad);
+  void append_step(const StepWindow& w);
+  void flush();
+  void close();
+  const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  struct File;
+  std::filesystem::path dir_;
+  std::unique_ptr<File> imu_, table_, steps_;
+};
+
+/// run.json text for `info` (gravity / Earth rate keys optional).
+std::string run_json_text(const RunInfo& info, bool write_gravity, bool write_earth_rate);
+
+/// rig-calibration/1
+struct Calibration {
+  std::string method;        ///< "systematic", "separated", "truth", ...
+  ImuErrors parameters;      ///< SI
+  ParamVec sigma = ParamVec::Zero();  ///< predicted 1-sigma, SI
+  bool has_sigma = false;
+};
+
+/// Reads a rig-calibration/1 file; throws InputError naming a missing or
+/// bad parameter.
+Calibration read_calibration(const std::filesystem::path& file);
+/// Writes it atomically (temporary file, then rename). `extra` is merged in
+/// as additional top-level keys (a JSON object text, may be empty).
+void write_calibration(const std::filesystem::path& file, const Calibration& c,
+                       const std::string& extra_json_object = "");
+
+}  // namespace rig

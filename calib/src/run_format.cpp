@@ -1,0 +1,492 @@
+// rig-run/1 reader and writer; see run_format.h.
+#include "rig/calib/run_format.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "rig/calib/csv.h"
+
+namespace rig {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+bool parse_finite_double(std::string_view f, double& out) {
+  while (!f.empty() && (f.front() == ' ' || f.front() == '\t')) f.remove_prefix(1);
+  while (!f.empty() && (f.back() == ' ' || f.back() == '\t' || f.back() == '\r')) f.remove_suffix(1);
+  if (f.empty()) return false;
+  const char* b = f.data();
+  if (*b == '+') ++b;  // from_chars does not take a leading '+'
+  auto r = std::from_chars(b, f.data() + f.size(), out);
+  return r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(out);
+}
+
+std::optional<int> param_index(std::string_view name) {
+  for (int i = 0; i < kNumParams; ++i)
+    if (kParamNames[i] == name) return i;
+  return std::nullopt;
+}
+
+namespace {
+
+/// Reads a text file line by line through a fixed buffer (bounded memory).
+class LineReader {
+ public:
+  explicit LineReader(const fs::path& p) : path_(p) {
+    fd_ = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0)
+      throw InputError(p.string() + ": cannot open (" + std::strerror(errno) +
+                       "); check the run directory holds every file of rig-run/1");
+    buf_.resize(1 << 22);
+  }
+  ~LineReader() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  /// Next line without its '\n'; false at end of file.
+  bool next(std::string_view& line) {
+    for (;;) {
+      const char* nl =
+          static_cast<const char*>(std::memchr(buf_.data() + pos_, '\n', end_ - pos_));
+      if (nl) {
+        line = std::string_view(buf_.data() + pos_, nl - (buf_.data() + pos_));
+        pos_ = nl - buf_.data() + 1;
+        ++line_no_;
+        return true;
+      }
+      if (eof_) {
+        if (pos_ == end_) return false;
+        line = std::string_view(buf_.data() + pos_, end_ - pos_);
+        pos_ = end_;
+        ++line_no_;
+        return true;
+      }
+      // Move the partial line to the front and read more.
+      std::memmove(buf_.data(), buf_.data() + pos_, end_ - pos_);
+      end_ -= pos_;
+      pos_ = 0;
+      if (end_ == buf_.size()) buf_.resize(buf_.size() * 2);
+      ssize_t n = ::read(fd_, buf_.data() + end_, buf_.size() - end_);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw InputError(path_.string() + ": read error (" + std::strerror(errno) + ")");
+      }
+      if (n == 0) eof_ = true;
+      end_ += static_cast<size_t>(n);
+    }
+  }
+  size_t line_no() const { return line_no_; }
+  std::string where() const { return path_.filename().string() + ":" + std::to_string(line_no_); }
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+  std::string buf_;
+  size_t pos_ = 0, end_ = 0, line_no_ = 0;
+  bool eof_ = false;
+};
+
+/// Splits a CSV row into exactly N numbers or throws naming the column.
+template <int N>
+void parse_row(std::string_view line, const LineReader& r, const char* const* names,
+               double (&out)[N]) {
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  int col = 0;
+  size_t start = 0;
+  for (;;) {
+    size_t comma = line.find(',', start);
+    std::string_view field =
+        line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    if (col >= N)
+      throw InputError(r.where() + ": more than " + std::to_string(N) +
+                       " columns; each row must have exactly " + std::to_string(N));
+    if (!parse_finite_double(field, out[col]))
+      throw InputError(r.where() + ": column " + std::to_string(col + 1) + " (" + names[col] +
+                       ") \"" + std::string(field.substr(0, 40)) +
+                       "\" is not a finite number; fix or remove the row");
+    ++col;
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  if (col != N)
+    throw InputError(r.where() + ": " + std::to_string(col) + " columns, expected " +
+                     std::to_string(N) + " (" + names[col] + " is missing)");
+}
+
+void expect_header(LineReader& r, std::string_view expected) {
+  std::string_view line;
+  if (!r.next(line))
+    throw InputError(r.where() + ": file is empty; expected the header \"" + std::string(expected) +
+                     "\"");
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  if (line.size() >= 3 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);
+  if (line != expected)
+    throw InputError(r.where() + ": header \"" + std::string(line.substr(0, 120)) +
+                     "\" is not the rig-run/1 header \"" + std::string(expected) + "\"");
+}
+
+double json_number(const json& j, const char* key, const std::string& where) {
+  if (!j.contains(key)) throw InputError(where + ": missing key \"" + key + "\"");
+  const json& v = j.at(key);
+  if (!v.is_number() || !std::isfinite(v.get<double>()))
+    throw InputError(where + ": \"" + key + "\" must be a finite number");
+  return v.get<double>();
+}
+
+}  // namespace
+
+RunInfo read_run_info(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in)
+    throw InputError(p.string() + ": cannot open; a rig-run/1 directory must contain run.json");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  const std::string w = p.filename().string();
+  if (!j.is_object()) throw InputError(w + ": top level must be a JSON object");
+  if (!j.contains("format") || !j["format"].is_string())
+    throw InputError(w + ": missing \"format\"; expected \"rig-run/1\"");
+  if (j["format"] != "rig-run/1")
+    throw InputError(w + ": format \"" + j["format"].get<std::string>() +
+                     "\" is not supported; this reader reads \"rig-run/1\"");
+  RunInfo info;
+  for (const char* section : {"site", "turntable", "imu"})
+    if (!j.contains(section) || !j[section].is_object())
+      throw InputError(w + ": missing object \"" + section + "\"");
+  const json& site = j["site"];
+  const double lat_deg = json_number(site, "latitude_deg", w + ": site");
+  if (lat_deg < -90 || lat_deg > 90)
+    throw InputError(w + ": site.latitude_deg " + std::to_string(lat_deg) +
+                     " is outside [-90, 90]");
+  info.site.latitude_rad = lat_deg * kDeg;
+  info.site.height_m = site.contains("height_m") ? json_number(site, "height_m", w + ": site") : 0.0;
+  if (site.contains("gravity_mps2") && !site["gravity_mps2"].is_null()) {
+    info.site.gravity_mps2 = json_number(site, "gravity_mps2", w + ": site");
+    if (info.site.gravity_mps2 <= 0) throw InputError(w + ": site.gravity_mps2 must be > 0");
+    info.gravity_given = true;
+  } else {
+    info.site.gravity_mps2 = wgs84_normal_gravity(info.site.latitude_rad, info.site.height_m);
+  }
+  if (site.contains("earth_rate_dph") && !site["earth_rate_dph"].is_null()) {
+    info.site.earth_rate_radps = json_number(site, "earth_rate_dph", w + ": site") * kDegPerHour;
+    info.earth_rate_given = true;
+  } else {
+    info.site.earth_rate_radps = kEarthRateWgs84;
+  }
+  const json& tt = j["turntable"];
+  if (!tt.contains("geometry") || !tt["geometry"].is_string())
+    throw InputError(w + ": turntable.geometry missing; use \"horizontal\" or \"vertical\"");
+  const std::string geom = tt["geometry"];
+  if (geom == "horizontal")
+    info.geometry = Geometry::horizontal;
+  else if (geom == "vertical")
+    info.geometry = Geometry::vertical;
+  else
+    throw InputError(w + ": turntable.geometry \"" + geom +
+                     "\" unknown; use \"horizontal\" or \"vertical\"");
+  info.base_azimuth_rad =
+      (tt.contains("base_azimuth_deg") ? json_number(tt, "base_azimuth_deg", w + ": turntable")
+                                       : 0.0) *
+      kDeg;
+  info.imu_rate_hz = json_number(j["imu"], "rate_hz", w + ": imu");
+  if (!(info.imu_rate_hz > 0))
+    throw InputError(w + ": imu.rate_hz must be > 0");
+  return info;
+}
+
+std::vector<ImuSample> read_imu_csv(const fs::path& p, double rate_hz) {
+  static const char* const names[] = {"t_s",      "dtheta_x_rad", "dtheta_y_rad", "dtheta_z_rad",
+                                      "dv_x_mps", "dv_y_mps",     "dv_z_mps",     ""};
+  LineReader r(p);
+  expect_header(r, "t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_mps,dv_y_mps,dv_z_mps");
+  std::vector<ImuSample> out;
+  std::error_code ec;
+  const auto size = fs::file_size(p, ec);
+  if (!ec) out.reserve(size / 100 + 16);  // rows are ~130 bytes; a guess, not a limit
+  std::string_view line;
+  double v[7];
+  double t_prev = -INFINITY;
+  (void)rate_hz;
+  while (r.next(line)) {
+    if (line.empty() || line == "\r") continue;
+    parse_row<7>(line, r, names, v);
+    if (!(v[0] > t_prev))
+      throw InputError(r.where() + ": t_s " + std::to_string(v[0]) +
+                       " does not increase (previous row " + std::to_string(t_prev) +
+                       "); rows must be in strictly increasing time");
+    t_prev = v[0];
+    out.push_back(ImuSample{v[0], Vec3(v[1], v[2], v[3]), Vec3(v[4], v[5], v[6])});
+  }
+  if (out.empty()) throw InputError(p.filename().string() + ": no samples after the header");
+  return out;
+}
+
+void unwrap_table_angles(std::vector<TableSample>& table) {
+  for (size_t i = 1; i < table.size(); ++i)
+    for (int a = 0; a < 3; ++a) {
+      double d = table[i].angle_rad[a] - table[i - 1].angle_rad[a];
+      // Only shift by whole turns: a reading never moves 180 deg between samples.
+      double turns = std::round(d / (2 * kPi));
+      table[i].angle_rad[a] -= turns * 2 * kPi;
+    }
+}
+
+std::vector<TableSample> read_table_csv(const fs::path& p) {
+  static const char* const names[] = {"t_s", "outer_deg", "middle_deg", "inner_deg", ""};
+  LineReader r(p);
+  expect_header(r, "t_s,outer_deg,middle_deg,inner_deg");
+  std::vector<TableSample> out;
+  std::string_view line;
+  double v[4];
+  double t_prev = -INFINITY;
+  while (r.next(line)) {
+    if (line.empty() || line == "\r") continue;
+    parse_row<4>(line, r, names, v);
+    if (!(v[0] > t_prev))
+      throw InputError(r.where() + ": t_s " + std::to_string(v[0]) +
+                       " does not increase; rows must be in strictly increasing time");
+    t_prev = v[0];
+    out.push_back(TableSample{v[0], Vec3(v[1], v[2], v[3]) * kDeg});
+  }
+  if (out.empty()) throw InputError(p.filename().string() + ": no samples after the header");
+  unwrap_table_angles(out);
+  return out;
+}
+
+std::vector<StepWindow> read_steps_csv(const fs::path& p) {
+  static const char* const names[] = {"step",         "align_start_s", "rotate_start_s",
+                                      "rotate_end_s", "dwell_end_s",   ""};
+  LineReader r(p);
+  expect_header(r, "step,align_start_s,rotate_start_s,rotate_end_s,dwell_end_s");
+  std::vector<StepWindow> out;
+  std::string_view line;
+  double v[5];
+  while (r.next(line)) {
+    if (line.empty() || line == "\r") continue;
+    parse_row<5>(line, r, names, v);
+    StepWindow w{static_cast<int>(v[0]), v[1], v[2], v[3], v[4]};
+    if (v[0] != std::floor(v[0]) || w.step != static_cast<int>(out.size()) + 1)
+      throw InputError(r.where() + ": step " + std::to_string(v[0]) + " should be " +
+                       std::to_string(out.size() + 1) + "; steps are numbered 1..N in order");
+    if (!(w.align_start_s < w.rotate_start_s && w.rotate_start_s <= w.rotate_end_s &&
+          w.rotate_end_s < w.dwell_end_s))
+      throw InputError(r.where() + ": times must satisfy align_start_s < rotate_start_s <= "
+                                   "rotate_end_s < dwell_end_s");
+    out.push_back(w);
+  }
+  if (out.empty()) throw InputError(p.filename().string() + ": no steps after the header");
+  return out;
+}
+
+Run read_run(const fs::path& dir) {
+  if (!fs::is_directory(dir))
+    throw InputError(dir.string() + ": not a directory; give a rig-run/1 run directory");
+  Run run;
+  run.dir = dir;
+  run.info = read_run_info(dir / "run.json");
+  run.steps = read_steps_csv(dir / "steps.csv");
+  run.table = read_table_csv(dir / "table.csv");
+  run.imu = read_imu_csv(dir / "imu.csv", run.info.imu_rate_hz);
+  const double t0 = run.imu.front().t_s - 1.0 / run.info.imu_rate_hz;
+  const double t1 = run.imu.back().t_s;
+  for (const auto& s : run.steps) {
+    if (s.align_start_s < t0 - 1e-9 || s.dwell_end_s > t1 + 1e-9)
+      throw InputError("steps.csv: step " + std::to_string(s.step) + " window [" +
+                       std::to_string(s.align_start_s) + ", " + std::to_string(s.dwell_end_s) +
+                       "] s lies outside the IMU data [" + std::to_string(t0) + ", " +
+                       std::to_string(t1) + "] s; the recording is incomplete or steps.csv is wrong");
+  }
+  return run;
+}
+
+// ---------------------------------------------------------------- writer
+
+std::string run_json_text(const RunInfo& info, bool write_gravity, bool write_earth_rate) {
+  json site = {{"latitude_deg", info.site.latitude_rad / kDeg}, {"height_m", info.site.height_m}};
+  if (write_gravity) site["gravity_mps2"] = info.site.gravity_mps2;
+  if (write_earth_rate) site["earth_rate_dph"] = info.site.earth_rate_radps / kDegPerHour;
+  json j = {{"format", "rig-run/1"},
+            {"site", site},
+            {"turntable",
+             {{"geometry", info.geometry == Geometry::horizontal ? "horizontal" : "vertical"},
+              {"base_azimuth_deg", info.base_azimuth_rad / kDeg}}},
+            {"imu", {{"rate_hz", info.imu_rate_hz}}}};
+  return j.dump(2) + "\n";
+}
+
+struct RunWriter::File {
+  File(const fs::path& p, std::string_view header) : path(p) {
+    fd = ::open(p.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0)
+      throw InputError(p.string() + ": cannot create (" + std::strerror(errno) +
+                       "); choose a writable output directory");
+    buf.reserve(1 << 20);
+    buf.append(header);
+    buf.push_back('\n');
+  }
+  ~File() {
+    try {
+      flush();
+    } catch (...) {
+    }
+    if (fd >= 0) ::close(fd);
+  }
+  void maybe_flush() {
+    if (buf.size() > (1 << 20) - 256) flush();
+  }
+  void flush() {
+    size_t off = 0;
+    while (off < buf.size()) {
+      ssize_t n = ::write(fd, buf.data() + off, buf.size() - off);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw InputError(path.string() + ": write failed (" + std::strerror(errno) + ")");
+      }
+      off += static_cast<size_t>(n);
+    }
+    buf.clear();
+  }
+  fs::path path;
+  int fd = -1;
+  std::string buf;
+};
+
+RunWriter::RunWriter(const fs::path& dir, const RunInfo& info, bool write_gravity,
+                     bool write_earth_rate)
+    : dir_(dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw InputError(dir.string() + ": cannot create the run directory (" + ec.message() +
+                     "); choose a writable path");
+  {
+    std::ofstream j(dir / "run.json");
+    j << run_json_text(info, write_gravity, write_earth_rate);
+    if (!j) throw InputError((dir / "run.json").string() + ": cannot write");
+  }
+  imu_ = std::make_unique<File>(
+      dir / "imu.csv", "t_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dv_x_mps,dv_y_mps,dv_z_mps");
+  table_ = std::make_unique<File>(dir / "table.csv", "t_s,outer_deg,middle_deg,inner_deg");
+  steps_ = std::make_unique<File>(dir / "steps.csv",
+                                  "step,align_start_s,rotate_start_s,rotate_end_s,dwell_end_s");
+}
+
+RunWriter::~RunWriter() = default;
+
+void RunWriter::append_imu(const ImuSample& s) {
+  std::string& b = imu_->buf;
+  append_double(b, s.t_s);
+  for (int i = 0; i < 3; ++i) {
+    b.push_back(',');
+    append_double(b, s.dtheta_b[i]);
+  }
+  for (int i = 0; i < 3; ++i) {
+    b.push_back(',');
+    append_double(b, s.dv_b[i]);
+  }
+  b.push_back('\n');
+  imu_->maybe_flush();
+}
+
+void RunWriter::append_table(double t_s, const Vec3& angle_rad) {
+  std::string& b = table_->buf;
+  append_double(b, t_s);
+  for (int i = 0; i < 3; ++i) {
+    b.push_back(',');
+    append_double(b, angle_rad[i] / kDeg);
+  }
+  b.push_back('\n');
+  table_->maybe_flush();
+}
+
+void RunWriter::append_step(const StepWindow& w) {
+  std::string& b = steps_->buf;
+  b += std::to_string(w.step);
+  for (double t : {w.align_start_s, w.rotate_start_s, w.rotate_end_s, w.dwell_end_s}) {
+    b.push_back(',');
+    append_double(b, t);
+  }
+  b.push_back('\n');
+}
+
+void RunWriter::flush() {
+  if (imu_) imu_->flush();
+  if (table_) table_->flush();
+  if (steps_) steps_->flush();
+}
+
+void RunWriter::close() {
+  flush();
+  imu_.reset();
+  table_.reset();
+  steps_.reset();
+}
+
+// ---------------------------------------------------------------- calibration
+
+Calibration read_calibration(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) throw InputError(p.string() + ": cannot open the calibration file");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  const std::string w = p.filename().string();
+  if (!j.is_object() || !j.contains("format") || j["format"] != "rig-calibration/1")
+    throw InputError(w + ": \"format\" must be \"rig-calibration/1\"");
+  Calibration c;
+  c.method = j.value("method", "");
+  if (!j.contains("parameters") || !j["parameters"].is_object())
+    throw InputError(w + ": missing object \"parameters\" with the 21 errors");
+  for (int i = 0; i < kNumParams; ++i) {
+    const std::string name(kParamNames[i]);
+    c.parameters.k[i] = json_number(j["parameters"], name.c_str(), w + ": parameters");
+  }
+  if (j.contains("sigma") && j["sigma"].is_object()) {
+    c.has_sigma = true;
+    for (int i = 0; i < kNumParams; ++i) {
+      const std::string name(kParamNames[i]);
+      c.sigma[i] = json_number(j["sigma"], name.c_str(), w + ": sigma");
+    }
+  }
+  return c;
+}
+
+void write_calibration(const fs::path& file, const Calibration& c, const std::string& extra) {
+  json j = {{"format", "rig-calibration/1"}, {"method", c.method}};
+  json params = json::object(), sigma = json::object();
+  for (int i = 0; i < kNumParams; ++i) {
+    params[std::string(kParamNames[i])] = c.parameters.k[i];
+    sigma[std::string(kParamNames[i])] = c.sigma[i];
+  }
+  j["parameters"] = params;
+  j["sigma"] = sigma;
+  if (!extra.empty()) {
+    json e = json::parse(extra);
+    for (auto it = e.begin(); it != e.end(); ++it)
+      if (!j.contains(it.key())) j[it.key()] = it.value();
+  }
+  const fs::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out)
+      throw InputError(file.string() + ": cannot write (check the directory exists and is writable)");
+    out << j.dump(2) << "\n";
+    if (!out) throw InputError(file.string() + ": write failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) throw InputError(file.string() + ": cannot rename into place (" + ec.message() + ")");
+}
+
+}  // namespace rig

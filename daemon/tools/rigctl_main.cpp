@@ -1,0 +1,13 @@
+// rigctl: control client for rigd (filled in by issue 7).
+#include <cstdio>
+
+#include "rig/calib/cli_util.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"rigctl: control client for rigd (filled in by issue 7)", "rigctl"};
+  app.require_subcommand(0);
+  return rig::run_tool(app, argc, argv, [&] {
+    std::puts(app.help().c_str());
+    return rig::kExitOk;
+  });
+}

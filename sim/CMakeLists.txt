@@ -1,0 +1,14 @@
+# rig_sim: turntable and IMU emulator, scenarios, plans, run recording.
+file(GLOB RIG_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(RIG_SIM_SOURCES)
+  add_library(rig_sim STATIC ${RIG_SIM_SOURCES})
+  target_include_directories(rig_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(rig_sim PUBLIC rig_calib PkgConfig::TOMLPP)
+else()
+  add_library(rig_sim INTERFACE)
+  target_link_libraries(rig_sim INTERFACE rig_calib)
+endif()
+
+add_executable(rigsim tools/rigsim_main.cpp)
+target_link_libraries(rigsim PRIVATE rig_sim CLI11::CLI11)
+install(TARGETS rigsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,1 @@
+# systemd units and the example configuration (filled in by the daemon issue).
