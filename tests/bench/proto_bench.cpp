@@ -1,0 +1,70 @@
+// IMU CAN decode speed: frames/s through the full StreamDecoder (assembly,
+// CRC, counter bookkeeping, SI conversion). Issue 6 asks >= 1 M frames/s.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "rig/proto/imu_can.h"
+#include "rig/proto/word_codec.h"
+
+using namespace rig::proto;
+
+static std::vector<CanFrame> make_stream(int samples) {
+  std::vector<CanFrame> v;
+  v.reserve(static_cast<size_t>(samples) * 5);
+  imu::Quantizer q;
+  for (int i = 0; i < samples; ++i) {
+    const double th[3] = {1e-6 * i, -2e-7, 3e-9};
+    const double dv[3] = {1e-5, 4.9e-3, -2e-6 * i};
+    imu::WireSample s;
+    q.quantize(th, dv, s);
+    s.counter = static_cast<uint16_t>(i);
+    s.time_us = 500u * static_cast<uint32_t>(i);
+    for (const auto& f : imu::encode_sample(s)) v.push_back(f);
+    if (i % 200 == 0) v.push_back(imu::encode_health({s.counter, 2512, 2000, 0}));
+  }
+  return v;
+}
+
+static void BM_ImuStreamDecode(benchmark::State& state) {
+  const auto frames = make_stream(8192);
+  imu::StreamDecoder dec;
+  imu::Reading r;
+  double sink = 0;
+  for (auto _ : state) {
+    for (const auto& f : frames)
+      if (dec.push(f, r) == imu::FrameEvent::sample) sink += r.dtheta_rad[0];
+    benchmark::DoNotOptimize(sink);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * frames.size()),
+                         benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ImuStreamDecode);
+
+static void BM_ImuEncodeSample(benchmark::State& state) {
+  imu::WireSample s;
+  uint16_t c = 0;
+  for (auto _ : state) {
+    s.counter = c++;
+    auto f = imu::encode_sample(s);
+    benchmark::DoNotOptimize(f);
+  }
+  state.SetItemsProcessed(state.iterations() * imu::kFramesPerSample);
+}
+BENCHMARK(BM_ImuEncodeSample);
+
+static void BM_RegisterFloatCodec(benchmark::State& state) {
+  uint16_t r[2];
+  float v = 1.0f, acc = 0;
+  for (auto _ : state) {
+    put_f32(r, v, WordOrder::low_first);
+    acc += get_f32(r, WordOrder::low_first);
+    v += 1.0f;
+    benchmark::DoNotOptimize(acc);
+  }
+}
+BENCHMARK(BM_RegisterFloatCodec);
+
+BENCHMARK_MAIN();
