@@ -6,5 +6,5 @@ target_include_directories(rig_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(rig_calib PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(rigcal tools/rigcal_main.cpp)
-target_link_libraries(rigcal PRIVATE rig_calib rig_sim CLI11::CLI11)
+target_link_libraries(rigcal PRIVATE rig_calib CLI11::CLI11)
 install(TARGETS rigcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -19,7 +19,8 @@ using nlohmann::json;
 
 bool parse_finite_double(std::string_view f, double& out) {
   while (!f.empty() && (f.front() == ' ' || f.front() == '\t')) f.remove_prefix(1);
-  while (!f.empty() && (f.back() == ' ' || f.back() == '\t' || f.back() == '\r')) f.remove_suffix(1);
+  while (!f.empty() && (f.back() == ' ' || f.back() == '\t' || f.back() == '\r'))
+    f.remove_suffix(1);
   if (f.empty()) return false;
   const char* b = f.data();
   if (*b == '+') ++b;  // from_chars does not take a leading '+'
@@ -51,8 +52,7 @@ class LineReader {
   /// Next line without its '\n'; false at end of file.
   bool next(std::string_view& line) {
     for (;;) {
-      const char* nl =
-          static_cast<const char*>(std::memchr(buf_.data() + pos_, '\n', end_ - pos_));
+      const char* nl = static_cast<const char*>(std::memchr(buf_.data() + pos_, '\n', end_ - pos_));
       if (nl) {
         line = std::string_view(buf_.data() + pos_, nl - (buf_.data() + pos_));
         pos_ = nl - buf_.data() + 1;
@@ -100,8 +100,8 @@ void parse_row(std::string_view line, const LineReader& r, const char* const* na
   size_t start = 0;
   for (;;) {
     size_t comma = line.find(',', start);
-    std::string_view field =
-        line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    std::string_view field = line.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
     if (col >= N)
       throw InputError(r.where() + ": more than " + std::to_string(N) +
                        " columns; each row must have exactly " + std::to_string(N));
@@ -167,7 +167,8 @@ RunInfo read_run_info(const fs::path& p) {
     throw InputError(w + ": site.latitude_deg " + std::to_string(lat_deg) +
                      " is outside [-90, 90]");
   info.site.latitude_rad = lat_deg * kDeg;
-  info.site.height_m = site.contains("height_m") ? json_number(site, "height_m", w + ": site") : 0.0;
+  info.site.height_m =
+      site.contains("height_m") ? json_number(site, "height_m", w + ": site") : 0.0;
   if (site.contains("gravity_mps2") && !site["gravity_mps2"].is_null()) {
     info.site.gravity_mps2 = json_number(site, "gravity_mps2", w + ": site");
     if (info.site.gravity_mps2 <= 0) throw InputError(w + ": site.gravity_mps2 must be > 0");
@@ -197,8 +198,7 @@ RunInfo read_run_info(const fs::path& p) {
                                        : 0.0) *
       kDeg;
   info.imu_rate_hz = json_number(j["imu"], "rate_hz", w + ": imu");
-  if (!(info.imu_rate_hz > 0))
-    throw InputError(w + ": imu.rate_hz must be > 0");
+  if (!(info.imu_rate_hz > 0)) throw InputError(w + ": imu.rate_hz must be > 0");
   return info;
 }
 
@@ -278,8 +278,9 @@ std::vector<StepWindow> read_steps_csv(const fs::path& p) {
                        std::to_string(out.size() + 1) + "; steps are numbered 1..N in order");
     if (!(w.align_start_s < w.rotate_start_s && w.rotate_start_s <= w.rotate_end_s &&
           w.rotate_end_s < w.dwell_end_s))
-      throw InputError(r.where() + ": times must satisfy align_start_s < rotate_start_s <= "
-                                   "rotate_end_s < dwell_end_s");
+      throw InputError(r.where() +
+                       ": times must satisfy align_start_s < rotate_start_s <= "
+                       "rotate_end_s < dwell_end_s");
     out.push_back(w);
   }
   if (out.empty()) throw InputError(p.filename().string() + ": no steps after the header");
@@ -302,7 +303,8 @@ Run read_run(const fs::path& dir) {
       throw InputError("steps.csv: step " + std::to_string(s.step) + " window [" +
                        std::to_string(s.align_start_s) + ", " + std::to_string(s.dwell_end_s) +
                        "] s lies outside the IMU data [" + std::to_string(t0) + ", " +
-                       std::to_string(t1) + "] s; the recording is incomplete or steps.csv is wrong");
+                       std::to_string(t1) +
+                       "] s; the recording is incomplete or steps.csv is wrong");
   }
   return run;
 }
@@ -480,7 +482,8 @@ void write_calibration(const fs::path& file, const Calibration& c, const std::st
   {
     std::ofstream out(tmp);
     if (!out)
-      throw InputError(file.string() + ": cannot write (check the directory exists and is writable)");
+      throw InputError(file.string() +
+                       ": cannot write (check the directory exists and is writable)");
     out << j.dump(2) << "\n";
     if (!out) throw InputError(file.string() + ": write failed");
   }

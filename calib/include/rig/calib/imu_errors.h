@@ -21,14 +21,33 @@ using ParamMat = Eigen::Matrix<double, kNumParams, kNumParams>;
 
 /// Index of each parameter in ParamVec, in the spec's order.
 enum Param : int {
-  dKax, dKay, dKaz, Mayx, Mazx, Mazy, Bax, Bay, Baz,
-  dKgx, dKgy, dKgz, Mgxy, Mgxz, Mgyx, Mgyz, Mgzx, Mgzy, Bgx, Bgy, Bgz
+  dKax,
+  dKay,
+  dKaz,
+  Mayx,
+  Mazx,
+  Mazy,
+  Bax,
+  Bay,
+  Baz,
+  dKgx,
+  dKgy,
+  dKgz,
+  Mgxy,
+  Mgxz,
+  Mgyx,
+  Mgyz,
+  Mgzx,
+  Mgzy,
+  Bgx,
+  Bgy,
+  Bgz
 };
 
 /// Names exactly as in rig-run/1 files.
 inline constexpr std::array<std::string_view, kNumParams> kParamNames = {
-    "dKax", "dKay", "dKaz", "Mayx", "Mazx", "Mazy", "Bax",  "Bay",  "Baz",  "dKgx", "dKgy",
-    "dKgz", "Mgxy", "Mgxz", "Mgyx", "Mgyz", "Mgzx", "Mgzy", "Bgx",  "Bgy",  "Bgz"};
+    "dKax", "dKay", "dKaz", "Mayx", "Mazx", "Mazy", "Bax",  "Bay", "Baz", "dKgx", "dKgy",
+    "dKgz", "Mgxy", "Mgxz", "Mgyx", "Mgyz", "Mgzx", "Mgzy", "Bgx", "Bgy", "Bgz"};
 
 /// What a parameter is, for choosing the engineering unit people read.
 enum class ParamKind { scale_factor, misalignment, accel_bias, gyro_bias };
@@ -42,20 +61,28 @@ inline constexpr ParamKind param_kind(int i) {
 /// Engineering unit name for people: ppm, arcsec, ug or deg/h.
 inline constexpr std::string_view param_unit_name(int i) {
   switch (param_kind(i)) {
-    case ParamKind::scale_factor: return "ppm";
-    case ParamKind::misalignment: return "arcsec";
-    case ParamKind::accel_bias: return "ug";
-    case ParamKind::gyro_bias: return "deg/h";
+    case ParamKind::scale_factor:
+      return "ppm";
+    case ParamKind::misalignment:
+      return "arcsec";
+    case ParamKind::accel_bias:
+      return "ug";
+    case ParamKind::gyro_bias:
+      return "deg/h";
   }
   return "";
 }
 /// SI value of one engineering unit of parameter i (divide SI by this to print).
 inline constexpr double param_unit_si(int i) {
   switch (param_kind(i)) {
-    case ParamKind::scale_factor: return kPpm;
-    case ParamKind::misalignment: return kArcsec;
-    case ParamKind::accel_bias: return kMicroG;
-    case ParamKind::gyro_bias: return kDegPerHour;
+    case ParamKind::scale_factor:
+      return kPpm;
+    case ParamKind::misalignment:
+      return kArcsec;
+    case ParamKind::accel_bias:
+      return kMicroG;
+    case ParamKind::gyro_bias:
+      return kDegPerHour;
   }
   return 1.0;
 }
@@ -89,7 +116,9 @@ struct ErrorApplier {
       : Mg(Mat3::Identity() + e.dMg()), Ma(Mat3::Identity() + e.dMa()), Bg(e.Bg()), Ba(e.Ba()) {}
   Mat3 Mg, Ma;
   Vec3 Bg, Ba;
-  Vec3 dtheta(const Vec3& dtheta_true_b, double dt_s) const { return Mg * dtheta_true_b + Bg * dt_s; }
+  Vec3 dtheta(const Vec3& dtheta_true_b, double dt_s) const {
+    return Mg * dtheta_true_b + Bg * dt_s;
+  }
   Vec3 dv(const Vec3& dv_true_b, double dt_s) const { return Ma * dv_true_b + Ba * dt_s; }
 };
 

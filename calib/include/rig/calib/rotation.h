@@ -70,6 +70,8 @@ inline Vec3 rotvec_from_quat(const Quat& q_in) {
 }
 
 /// Rotation vector (rad) of a rotation matrix.
-inline Vec3 rotvec_from_dcm(const Mat3& C) { return rotvec_from_quat(Quat(C)); }
+inline Vec3 rotvec_from_dcm(const Mat3& C) {
+  return rotvec_from_quat(Quat(C));
+}
 
 }  // namespace rig

@@ -33,19 +33,19 @@ inline Mat3 table_C_bn(Geometry g, double psi0, double outer, double middle, dou
 
 /// run.json
 struct RunInfo {
-  Site site;                       ///< gravity and Earth rate resolved (given or standard)
-  bool gravity_given = false;      ///< run.json carried gravity_mps2
-  bool earth_rate_given = false;   ///< run.json carried earth_rate_dph
+  Site site;                      ///< gravity and Earth rate resolved (given or standard)
+  bool gravity_given = false;     ///< run.json carried gravity_mps2
+  bool earth_rate_given = false;  ///< run.json carried earth_rate_dph
   Geometry geometry = Geometry::horizontal;
-  double base_azimuth_rad = 0.0;   ///< psi0: base rotation about Up (rad)
-  double imu_rate_hz = 200.0;      ///< nominal IMU sample rate (Hz)
+  double base_azimuth_rad = 0.0;  ///< psi0: base rotation about Up (rad)
+  double imu_rate_hz = 200.0;     ///< nominal IMU sample rate (Hz)
 };
 
 /// One imu.csv row: increments over (t_previous, t_s].
 struct ImuSample {
-  double t_s;      ///< end of the interval, sensor time (s)
-  Vec3 dtheta_b;   ///< integral of w_ib_b over the interval, body (rad)
-  Vec3 dv_b;       ///< integral of f_b over the interval, body (m/s)
+  double t_s;     ///< end of the interval, sensor time (s)
+  Vec3 dtheta_b;  ///< integral of w_ib_b over the interval, body (rad)
+  Vec3 dv_b;      ///< integral of f_b over the interval, body (m/s)
 };
 
 /// One table.csv row: the turntable's own readings.
@@ -111,8 +111,8 @@ std::string run_json_text(const RunInfo& info, bool write_gravity, bool write_ea
 
 /// rig-calibration/1
 struct Calibration {
-  std::string method;        ///< "systematic", "separated", "truth", ...
-  ImuErrors parameters;      ///< SI
+  std::string method;                 ///< "systematic", "separated", "truth", ...
+  ImuErrors parameters;               ///< SI
   ParamVec sigma = ParamVec::Zero();  ///< predicted 1-sigma, SI
   bool has_sigma = false;
 };

@@ -1,0 +1,90 @@
+// Least-squares fit of dV(t) = C + Y2 t + Y1 t^2 / 2 per axis over a dwell
+// (paper Eq. 6), t measured from the dwell start (s). Accumulates sums, so a
+// live stream can feed it sample by sample without storing the dwell.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "rig/calib/error_jacobian.h"
+#include "rig/calib/rotation.h"
+
+namespace rig {
+
+struct AxisFit {
+  double C = 0;             ///< velocity at the dwell start (m/s)
+  double Y2 = 0;            ///< slope at the dwell start (m/s^2)
+  double Y1 = 0;            ///< second derivative (m/s^3)
+  Eigen::Matrix3d cov;      ///< covariance of (C, Y2, Y1) from the residuals (white-residual model)
+  double residual_rms = 0;  ///< RMS of the fit residual (m/s)
+};
+
+struct DwellFit {
+  AxisFit axis[3];  ///< E, N, U
+  int samples = 0;
+  double duration_s = 0;
+  Vec3 Y2() const { return Vec3(axis[0].Y2, axis[1].Y2, axis[2].Y2); }
+  Vec3 Y1() const { return Vec3(axis[0].Y1, axis[1].Y1, axis[2].Y1); }
+};
+
+/// Accumulates the normal equations of the quadratic fit on the normalised
+/// time tau = t / T in [0, 1] (well conditioned for any dwell length).
+class QuadraticFitter {
+ public:
+  explicit QuadraticFitter(double duration_s = 1.0) : T_(duration_s) { reset(duration_s); }
+  void reset(double duration_s) {
+    T_ = duration_s;
+    XtX_.setZero();
+    Xty_.setZero();
+    yty_.setZero();
+    n_ = 0;
+  }
+  /// One point: time from the dwell start t_s (s) and velocity v_n (m/s).
+  void add(double t_s, const Vec3& v_n) noexcept {
+    const double tau = t_s / T_;
+    const Eigen::Vector3d x(1.0, tau, tau * tau);
+    XtX_.noalias() += x * x.transpose();
+    Xty_.noalias() += x * v_n.transpose();
+    yty_ += v_n.cwiseProduct(v_n);
+    ++n_;
+  }
+  int count() const { return n_; }
+  /// Solves; requires count() >= 4.
+  DwellFit solve() const;
+
+ private:
+  double T_;
+  Eigen::Matrix3d XtX_;
+  Eigen::Matrix3d Xty_;  // rows: basis, cols: axis
+  Vec3 yty_;
+  int n_ = 0;
+};
+
+/// The same fit applied to a 3x21 sensitivity history: returns dY2/dk.
+class SensitivityFitter {
+ public:
+  explicit SensitivityFitter(double duration_s = 1.0) { reset(duration_s); }
+  void reset(double duration_s) {
+    T_ = duration_s;
+    XtX_.setZero();
+    for (auto& m : XtS_) m.setZero();
+    n_ = 0;
+  }
+  void add(double t_s, const Mat3x21& S_v) noexcept {
+    const double tau = t_s / T_;
+    const Eigen::Vector3d x(1.0, tau, tau * tau);
+    XtX_.noalias() += x * x.transpose();
+    for (int i = 0; i < 3; ++i) XtS_[i] += x[i] * S_v;
+    ++n_;
+  }
+  int count() const { return n_; }
+  /// dY2/dk (3x21), the observation-matrix block of this dwell.
+  Mat3x21 slope_sensitivity() const;
+
+ private:
+  double T_ = 1;
+  Eigen::Matrix3d XtX_;
+  Mat3x21 XtS_[3];
+  int n_ = 0;
+};
+
+}  // namespace rig

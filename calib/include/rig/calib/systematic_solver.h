@@ -1,0 +1,53 @@
+// The systematic calibration (calib/README.md "Solver"): iterate
+//   compensate with the estimate -> align -> navigate -> fit Y2 -> solve
+// until the update is below `tolerance_sigma` of the predicted sigma.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "rig/calib/imu_errors.h"
+#include "rig/calib/least_squares.h"
+#include "rig/calib/step_observation.h"
+
+namespace rig {
+
+struct SolveOptions {
+  StepOptions step;
+  int max_iterations = 8;
+  double tolerance_sigma = 0.01;  ///< stop when every |update| < this * sigma
+  int threads = 0;                ///< 0: one per core
+  ImuErrors initial;              ///< starting estimate (zero by default)
+  /// Called after each iteration: (iteration, largest |update|/sigma).
+  std::function<void(int, double)> progress;
+};
+
+struct SystematicResult {
+  ImuErrors estimate;   ///< SI
+  ParamVec sigma;       ///< predicted 1-sigma, SI
+  ParamMat covariance;  ///< SI
+  int iterations = 0;
+  bool converged = false;
+  std::vector<double> update_over_sigma;  ///< per iteration, max |dk_i| / sigma_i
+  std::vector<StepObservation> steps;     ///< from the last iteration
+  double residual_sigma_mps2 = 0;         ///< s: RMS of the Y2 residual per dof (m/s^2)
+  int rank = 0;
+  double condition = 0;  ///< of the column-normalised Phi
+};
+
+/// Runs the observation of every step of `run` with `comp`, in parallel.
+std::vector<StepObservation> observe_steps(const Run& run, const Compensator& comp,
+                                           const StepOptions& opt, int threads = 0);
+
+/// Throws InputError naming the parameters left unobservable by the plan.
+SystematicResult solve_systematic(const Run& run, const SolveOptions& opt = {});
+
+/// Stacks the steps' Phi blocks (3N x 21) and Y2 (3N).
+void stack_observations(const std::vector<StepObservation>& steps, Eigen::MatrixXd& Phi,
+                        Eigen::VectorXd& Y2);
+
+/// Parameter names as strings (for messages).
+std::vector<std::string> param_names();
+
+}  // namespace rig

@@ -1,0 +1,129 @@
+#include "rig/calib/step_observation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace rig {
+
+namespace {
+constexpr double kTimeEps = 1e-7;  // s
+}
+
+SampleRange samples_inside(const std::vector<ImuSample>& imu, double first_prev_t_s, double a_s,
+                           double b_s) {
+  // First sample whose interval starts at or after a: its previous sample's
+  // time is >= a, i.e. the sample after the last one ending before a.
+  auto by_t = [](const ImuSample& s, double t) { return s.t_s < t; };
+  SampleRange r;
+  if (first_prev_t_s >= a_s - kTimeEps) {
+    r.begin = 0;
+  } else {
+    // index of the first sample with t >= a - eps; its successor starts there.
+    size_t k = std::lower_bound(imu.begin(), imu.end(), a_s - kTimeEps, by_t) - imu.begin();
+    r.begin = k + 1;
+  }
+  r.end = std::upper_bound(imu.begin(), imu.end(), b_s + kTimeEps,
+                           [](double t, const ImuSample& s) { return t < s.t_s; }) -
+          imu.begin();
+  if (r.end < r.begin) r.end = r.begin;
+  return r;
+}
+
+StepObservation observe_step(const Run& run, const StepWindow& w, const Compensator& comp,
+                             const StepOptions& opt) {
+  const Site& site = run.info.site;
+  const std::string name = "steps.csv: step " + std::to_string(w.step);
+  const double t_first = first_prev_t(run);
+  auto prev_t = [&](size_t i) { return i == 0 ? t_first : run.imu[i - 1].t_s; };
+
+  // 1. Alignment on [align_start, rotate_start].
+  const SampleRange ra = samples_inside(run.imu, t_first, w.align_start_s, w.rotate_start_s);
+  const double align_len = ra.size() ? run.imu[ra.end - 1].t_s - prev_t(ra.begin) : 0.0;
+  if (align_len < opt.min_align_s)
+    throw InputError(name + ": alignment window holds " + std::to_string(align_len) +
+                     " s of IMU data, at least " + std::to_string(opt.min_align_s) +
+                     " s needed; lengthen the static period before the rotation");
+  StepObservation out;
+  out.step = w.step;
+  out.alignment = align_static(std::span(run.imu).subspan(ra.begin, ra.size()), prev_t(ra.begin),
+                               comp, site, opt.fine_alignment);
+
+  // 2. Dwell samples.
+  const SampleRange rd = samples_inside(run.imu, t_first, w.rotate_end_s, w.dwell_end_s);
+  const double dwell_len = rd.size() ? run.imu[rd.end - 1].t_s - prev_t(rd.begin) : 0.0;
+  if (dwell_len < opt.min_dwell_s || rd.size() < 8)
+    throw InputError(name + ": dwell holds " + std::to_string(dwell_len) +
+                     " s of IMU data, at least " + std::to_string(opt.min_dwell_s) +
+                     " s needed to fit; lengthen the dwell");
+
+  // 3. Navigate from the last alignment sample through the rotation and the
+  //    dwell; propagate the error sensitivities on blocks of ~block_s.
+  NavigatorConfig cfg;
+  cfg.site = site;
+  cfg.coning = opt.coning;
+  cfg.sculling = opt.sculling;
+  Navigator nav(cfg);
+  nav.start(out.alignment.C_bn);
+
+  const Mat3 W = skew(site.w_ie_n());
+  Mat3x21 S_phi = alignment_sensitivity(out.alignment, site);
+  Mat3x21 S_v = Mat3x21::Zero();
+
+  const double t0 = w.rotate_end_s;  // fit time origin: the dwell start
+  const double T = run.imu[rd.end - 1].t_s - t0;
+  QuadraticFitter vfit(T);
+  SensitivityFitter sfit(T);
+
+  Vec3 blk_th = Vec3::Zero(), blk_dv = Vec3::Zero();
+  double blk_dt = 0;
+  Mat3 C_blk_start = nav.C_bn();
+  bool dwell_started = false;
+
+  size_t i = ra.end;
+  if (i > rd.begin) i = rd.begin;  // degenerate ordering is caught above
+  for (; i < rd.end; ++i) {
+    const ImuSample& s = run.imu[i];
+    const double dt = s.t_s - prev_t(i);
+    const Vec3 th = comp.dtheta(s.dtheta_b, dt), dv = comp.dv(s.dv_b, dt);
+    nav.update(th, dv, dt);
+    // Fit points: every sample end from the dwell start on (the end of the
+    // last sample before the dwell included).
+    const bool dwell_boundary = i + 1 == rd.begin;
+    const bool in_dwell = i >= rd.begin || dwell_boundary;
+    if (in_dwell) {
+      if (!dwell_started) {
+        out.C_bn_dwell = nav.C_bn();
+        dwell_started = true;
+      }
+      vfit.add(s.t_s - t0, nav.v_n());
+    }
+    blk_th += th;
+    blk_dv += dv;
+    blk_dt += dt;
+    const bool last = i + 1 == rd.end;
+    // Close a block every block_s, and at the dwell start so the dwell's
+    // sensitivity points start exactly there.
+    if (blk_dt >= opt.block_s || last || dwell_boundary) {
+      const Mat3 C_blk_end = nav.C_bn();
+      const Mat3 C_mid = 0.5 * (C_blk_start + C_blk_end);
+      const Vec3 w_b = blk_th / blk_dt, f_b = blk_dv / blk_dt;
+      const Mat6x21 J = error_jacobian(w_b, f_b);
+      const Mat3 F = skew(C_mid * f_b);
+      const Mat3x21 S_phi_new = S_phi + blk_dt * (-W * S_phi - C_mid * J.topRows<3>());
+      const Mat3x21 S_phi_mid = 0.5 * (S_phi + S_phi_new);
+      S_v += blk_dt * (F * S_phi_mid + C_mid * J.bottomRows<3>() - 2.0 * W * S_v);
+      S_phi = S_phi_new;
+      if (in_dwell) sfit.add(s.t_s - t0, S_v);
+      blk_th.setZero();
+      blk_dv.setZero();
+      blk_dt = 0;
+      C_blk_start = C_blk_end;
+    }
+  }
+  out.fit = vfit.solve();
+  out.Phi = sfit.slope_sensitivity();
+  return out;
+}
+
+}  // namespace rig
