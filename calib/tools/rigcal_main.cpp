@@ -8,6 +8,7 @@
 #include "rig/calib/cli_util.h"
 #include "rig/calib/report.h"
 #include "rig/calib/run_format.h"
+#include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
 
 namespace {
@@ -73,7 +74,13 @@ int cmd_solve(const SolveArgs& a) {
                    r.converged ? "converged" : "NOT converged", r.iterations, t_solve,
                    r.residual_sigma_mps2);
   } else {
-    throw rig::InputError("--method " + a.method + " is not implemented yet");
+    const rig::SeparatedResult r = rig::solve_separated(run);
+    cal.parameters = r.estimate;
+    cal.sigma = r.sigma;
+    extra["static_windows"] = r.static_windows;
+    extra["rotations"] = r.rotations;
+    extra["accel_residual_mps2"] = r.accel_residual_mps2;
+    extra["gyro_residual_rad"] = r.gyro_residual_rad;
   }
   std::optional<rig::ParamVec> truth;
   if (!a.truth.empty()) truth = rig::read_calibration(a.truth).parameters.k;
