@@ -1,0 +1,68 @@
+// CAN transports behind one interface: SocketCAN raw sockets, socketcand's
+// TCP protocol (client) and an in-process virtual bus for tests.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "rig/drivers/transport_spec.h"
+#include "rig/proto/can_frame.h"
+
+namespace rig::drivers {
+
+using proto::CanFrame;
+
+class CanTransport {
+ public:
+  virtual ~CanTransport() = default;
+  /// Queues frames for transmission. Throws DriverError if the link is down.
+  virtual void send(std::span<const CanFrame> frames) = 0;
+  void send(const CanFrame& f) { send(std::span<const CanFrame>(&f, 1)); }
+  /// Waits up to `timeout` for frames; writes at most out.size() of them and
+  /// returns how many (0 on timeout). Throws DriverError if the link is down.
+  virtual size_t receive(std::span<CanFrame> out, std::chrono::milliseconds timeout) = 0;
+  /// The transport string it was opened with.
+  virtual std::string describe() const = 0;
+  /// Frames dropped by this end (receive queue overflow), if it can tell.
+  virtual uint64_t rx_dropped() const { return 0; }
+};
+
+/// Opens a client end of a CAN transport. Throws InputError for a bad string,
+/// DriverError when the bus cannot be reached.
+std::unique_ptr<CanTransport> open_can(const CanSpec& spec);
+std::unique_ptr<CanTransport> open_can(std::string_view spec);
+
+/// Socketcand client options.
+struct SocketcandOptions {
+  std::chrono::milliseconds connect_timeout{2000};
+  std::chrono::milliseconds handshake_timeout{2000};
+};
+std::unique_ptr<CanTransport> open_socketcan(const SocketCanSpec& spec);
+std::unique_ptr<CanTransport> open_socketcand(const SocketcandSpec& spec,
+                                              const SocketcandOptions& opt = {});
+
+/// An in-process CAN bus: every endpoint receives what the other endpoints
+/// send (not its own frames), in order. Each endpoint's receive queue holds
+/// `queue_frames` frames; beyond that frames are dropped and counted, as a
+/// controller's receive FIFO would.
+class VirtualCanBus : public std::enable_shared_from_this<VirtualCanBus> {
+ public:
+  /// The process-wide bus of that name (created on first use).
+  static std::shared_ptr<VirtualCanBus> get(const std::string& name);
+  explicit VirtualCanBus(std::string name) : name_(std::move(name)) {}
+  std::unique_ptr<CanTransport> open(size_t queue_frames = 1 << 16);
+  const std::string& name() const { return name_; }
+
+ private:
+  friend class VirtualEndpoint;
+  struct Impl;
+  std::string name_;
+  std::shared_ptr<Impl> impl_ = make_impl();
+  static std::shared_ptr<Impl> make_impl();
+};
+
+}  // namespace rig::drivers

@@ -1,0 +1,68 @@
+// The IMU as the daemon sees it: a stream of increments stamped with the
+// IMU's own clock, with stream-health counters. Implementation: CanImuSource
+// (rig-imu-can/1 frames, proto/imu-can.md, over any CanTransport).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "rig/calib/run_format.h"  // rig::ImuSample
+#include "rig/drivers/can_transport.h"
+#include "rig/proto/imu_can.h"
+
+namespace rig::drivers {
+
+/// One IMU sample as delivered.
+struct ImuReading {
+  ImuSample sample;   ///< t_s: IMU time (s); dtheta_b (rad), dv_b (m/s), body frame
+  uint16_t counter = 0;  ///< wire sample counter
+  uint8_t status = 0;    ///< proto::imu::StatusBit set
+  std::chrono::steady_clock::time_point rx_time{};  ///< host time the closing frame was read
+};
+
+class ImuSource {
+ public:
+  virtual ~ImuSource() = default;
+  /// Waits up to `timeout` for samples; writes at most out.size() in order
+  /// and returns how many (0 on timeout). Call from one thread. Throws
+  /// DriverError when the link is down.
+  virtual size_t read(std::span<ImuReading> out, std::chrono::milliseconds timeout) = 0;
+  /// Counters so far; safe from any thread.
+  virtual proto::imu::StreamCounters counters() const = 0;
+  /// Last reported temperature (degC), NaN before the first health frame.
+  virtual double temperature_c() const = 0;
+  virtual std::string describe() const = 0;
+};
+
+/// Decodes rig-imu-can/1 from a CAN transport. The per-frame path
+/// allocates nothing and takes no lock.
+class CanImuSource final : public ImuSource {
+ public:
+  explicit CanImuSource(std::unique_ptr<CanTransport> t,
+                        uint32_t base_id = proto::imu::kDefaultBaseId);
+  size_t read(std::span<ImuReading> out, std::chrono::milliseconds timeout) override;
+  proto::imu::StreamCounters counters() const override;
+  double temperature_c() const override { return temperature_c_.load(std::memory_order_relaxed); }
+  std::string describe() const override { return transport_->describe(); }
+
+ private:
+  void publish_counters();
+  std::unique_ptr<CanTransport> transport_;
+  proto::imu::StreamDecoder decoder_;
+  std::array<CanFrame, 256> frames_{};
+  size_t frames_len_ = 0, frames_pos_ = 0;  // frames read but not yet decoded
+  static constexpr int kNumCounters = 12;
+  std::array<std::atomic<uint64_t>, kNumCounters> counters_{};
+  std::atomic<double> temperature_c_{std::numeric_limits<double>::quiet_NaN()};
+};
+
+/// Opens an IMU source from a CAN transport string.
+std::unique_ptr<ImuSource> open_imu_source(std::string_view spec,
+                                           uint32_t base_id = proto::imu::kDefaultBaseId);
+
+}  // namespace rig::drivers

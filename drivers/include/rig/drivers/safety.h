@@ -1,0 +1,35 @@
+// Interlock logic between GPIO and the turntable: polled every control
+// cycle, it stops every axis when the e-stop is asserted or the door opens
+// (once per event, on the level, not an edge) and drives "rig ready".
+#pragma once
+
+#include <string>
+
+#include "rig/drivers/gpio.h"
+#include "rig/drivers/turntable.h"
+
+namespace rig::drivers {
+
+enum class SafetyTrip { none, estop, interlock_open };
+std::string_view safety_trip_name(SafetyTrip t);
+
+class SafetyGuard {
+ public:
+  SafetyGuard(GpioLines& gpio, Turntable& table) : gpio_(gpio), table_(table) {}
+  /// Reads the lines; on a trip calls stop_all() (again if it persists for
+  /// `restop_every` polls) and clears ready. `rig_ready` is the caller's own
+  /// readiness (connected, IMU healthy); ready = rig_ready && no trip.
+  SafetyTrip poll(bool rig_ready);
+  SafetyTrip trip() const { return trip_; }
+  uint64_t stops_sent() const { return stops_; }
+  int restop_every = 20;
+
+ private:
+  GpioLines& gpio_;
+  Turntable& table_;
+  SafetyTrip trip_ = SafetyTrip::none;
+  int since_stop_ = 0;
+  uint64_t stops_ = 0;
+};
+
+}  // namespace rig::drivers

@@ -1,0 +1,117 @@
+// SocketCAN raw transport (Linux AF_CAN, CAN_RAW).
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "net_util.h"
+#include "rig/drivers/can_transport.h"
+#include "rig/drivers/error.h"
+
+namespace rig::drivers {
+namespace {
+
+class SocketCan final : public CanTransport {
+ public:
+  explicit SocketCan(const SocketCanSpec& spec) : what_("socketcan:" + spec.iface) {
+    fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+    if (fd_ < 0) {
+      const int e = errno;
+      throw DriverError(what_ + ": cannot open a CAN socket: " + net::errno_text(e) +
+                        (e == EAFNOSUPPORT ? " (this kernel has no CAN support: load can, can-raw)"
+                                           : ""));
+    }
+    const unsigned idx = if_nametoindex(spec.iface.c_str());
+    if (idx == 0) {
+      ::close(fd_);
+      throw DriverError(what_ + ": no network interface \"" + spec.iface +
+                        "\" (ip link add dev " + spec.iface + " type vcan; ip link set up " +
+                        spec.iface + ")");
+    }
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = static_cast<int>(idx);
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
+      const int e = errno;
+      ::close(fd_);
+      throw DriverError(what_ + ": bind failed: " + net::errno_text(e));
+    }
+    int rcvbuf = 4 << 20;
+    setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    int on = 1;
+    setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
+  }
+  ~SocketCan() override { ::close(fd_); }
+
+  void send(std::span<const CanFrame> frames) override {
+    for (const auto& f : frames) {
+      can_frame cf{};
+      cf.can_id = f.id | (f.extended() ? CAN_EFF_FLAG : 0u) | (f.remote() ? CAN_RTR_FLAG : 0u);
+      cf.len = f.len;
+      std::memcpy(cf.data, f.data.data(), 8);
+      for (int tries = 0;; ++tries) {
+        const ssize_t w = ::write(fd_, &cf, sizeof cf);
+        if (w == static_cast<ssize_t>(sizeof cf)) break;
+        if (w < 0 && (errno == ENOBUFS || errno == EAGAIN) && tries < 1000) {
+          // Transmit queue full: wait for room, as a controller would.
+          pollfd p{fd_, POLLOUT, 0};
+          ::poll(&p, 1, 1);
+          continue;
+        }
+        if (w < 0 && errno == EINTR) continue;
+        throw DriverError(what_ + ": write failed: " + net::errno_text(errno));
+      }
+    }
+  }
+
+  size_t receive(std::span<CanFrame> out, std::chrono::milliseconds timeout) override {
+    if (out.empty() || !net::wait_readable(fd_, timeout)) return 0;
+    size_t n = 0;
+    while (n < out.size()) {
+      can_frame cf{};
+      const ssize_t r = ::recv(fd_, &cf, sizeof cf, n == 0 ? 0 : MSG_DONTWAIT);
+      if (r < 0) {
+        if (errno == EAGAIN || errno == EINTR) break;
+        throw DriverError(what_ + ": read failed: " + net::errno_text(errno));
+      }
+      if (r != static_cast<ssize_t>(sizeof cf) || (cf.can_id & CAN_ERR_FLAG)) continue;
+      CanFrame& f = out[n++];
+      f.flags = ((cf.can_id & CAN_EFF_FLAG) ? CanFrame::kExtended : 0) |
+                ((cf.can_id & CAN_RTR_FLAG) ? CanFrame::kRemote : 0);
+      f.id = cf.can_id & (f.extended() ? CAN_EFF_MASK : CAN_SFF_MASK);
+      f.len = cf.len > 8 ? 8 : cf.len;
+      std::memcpy(f.data.data(), cf.data, 8);
+    }
+    return n;
+  }
+
+  std::string describe() const override { return what_; }
+
+ private:
+  std::string what_;
+  int fd_ = -1;
+};
+
+}  // namespace
+
+std::unique_ptr<CanTransport> open_socketcan(const SocketCanSpec& spec) {
+  return std::make_unique<SocketCan>(spec);
+}
+
+std::unique_ptr<CanTransport> open_can(const CanSpec& spec) {
+  if (auto* s = std::get_if<SocketCanSpec>(&spec)) return open_socketcan(*s);
+  if (auto* s = std::get_if<SocketcandSpec>(&spec)) return open_socketcand(*s);
+  return VirtualCanBus::get(std::get<VirtualCanSpec>(spec).name)->open();
+}
+
+std::unique_ptr<CanTransport> open_can(std::string_view spec) {
+  return open_can(parse_can_spec(spec));
+}
+
+}  // namespace rig::drivers

@@ -1,0 +1,59 @@
+#include "rig/drivers/imu_source.h"
+
+namespace rig::drivers {
+
+CanImuSource::CanImuSource(std::unique_ptr<CanTransport> t, uint32_t base_id)
+    : transport_(std::move(t)), decoder_(base_id) {}
+
+size_t CanImuSource::read(std::span<ImuReading> out, std::chrono::milliseconds timeout) {
+  size_t n = 0;
+  bool waited = false;
+  while (n < out.size()) {
+    if (frames_pos_ == frames_len_) {
+      if (waited && n > 0) break;
+      frames_len_ = transport_->receive(frames_, n > 0 ? std::chrono::milliseconds(0) : timeout);
+      frames_pos_ = 0;
+      waited = true;
+      if (frames_len_ == 0) break;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    proto::imu::Reading r;
+    while (frames_pos_ < frames_len_ && n < out.size()) {
+      if (decoder_.push(frames_[frames_pos_++], r) != proto::imu::FrameEvent::sample) continue;
+      ImuReading& o = out[n++];
+      o.sample.t_s = r.t_s;
+      o.sample.dtheta_b = Vec3(r.dtheta_rad[0], r.dtheta_rad[1], r.dtheta_rad[2]);
+      o.sample.dv_b = Vec3(r.dv_mps[0], r.dv_mps[1], r.dv_mps[2]);
+      o.counter = r.counter;
+      o.status = r.status;
+      o.rx_time = now;
+    }
+  }
+  publish_counters();
+  return n;
+}
+
+void CanImuSource::publish_counters() {
+  const auto& c = decoder_.counters();
+  const uint64_t v[kNumCounters] = {c.frames,     c.samples,   c.lost,      c.duplicates,
+                                    c.reordered,  c.bad_checksum, c.incomplete, c.malformed,
+                                    c.foreign,    c.health,    c.status_flagged, c.resyncs};
+  for (int i = 0; i < kNumCounters; ++i) counters_[i].store(v[i], std::memory_order_relaxed);
+  temperature_c_.store(decoder_.temperature_c(), std::memory_order_relaxed);
+}
+
+proto::imu::StreamCounters CanImuSource::counters() const {
+  uint64_t v[kNumCounters];
+  for (int i = 0; i < kNumCounters; ++i) v[i] = counters_[i].load(std::memory_order_relaxed);
+  proto::imu::StreamCounters c;
+  c.frames = v[0], c.samples = v[1], c.lost = v[2], c.duplicates = v[3], c.reordered = v[4],
+  c.bad_checksum = v[5], c.incomplete = v[6], c.malformed = v[7], c.foreign = v[8],
+  c.health = v[9], c.status_flagged = v[10], c.resyncs = v[11];
+  return c;
+}
+
+std::unique_ptr<ImuSource> open_imu_source(std::string_view spec, uint32_t base_id) {
+  return std::make_unique<CanImuSource>(open_can(spec), base_id);
+}
+
+}  // namespace rig::drivers
