@@ -1,0 +1,52 @@
+// Exact IMU increments of the turntable's true motion (IMU at the table
+// centre, static base): dtheta_b = integral of w_ib_b, dv_b = integral of
+// f_b over a sample interval. See sim/README.md "Kinematics".
+#pragma once
+
+#include "rig/calib/earth.h"
+#include "rig/calib/rotation.h"
+#include "rig/calib/run_format.h"
+#include "rig/sim/turntable.h"
+
+namespace rig::sim {
+
+/// Rate of body w.r.t. nav, in body (rad/s), from the gimbal angles (rad)
+/// and their rates (rad/s), both ordered outer, middle, inner.
+///   horizontal: (Rz(mid) Ry(inn))^T [w_out,0,0] + Ry(inn)^T [0,0,w_mid] + [0,w_inn,0]
+///   vertical:   (Rx(mid) Ry(inn))^T [0,0,w_out] + Ry(inn)^T [w_mid,0,0] + [0,w_inn,0]
+Vec3 w_nb_b(Geometry g, const Vec3& angle_rad, const Vec3& rate_radps);
+
+/// Specific force at rest in body (m/s^2): C_nb [0, 0, g].
+inline Vec3 f_b_at_rest(const Mat3& C_bn, double gravity_mps2) {
+  return gravity_mps2 * C_bn.row(2).transpose();
+}
+
+/// Integrates the true increments over (t0, t1]: splits the interval at the
+/// axes' profile breakpoints and integrates each piece by 4-point
+/// Gauss-Legendre on the closed-form angles; when nothing moves it uses the
+/// constant closed form (cached attitude). Allocates nothing.
+class IncrementIntegrator {
+ public:
+  IncrementIntegrator(const Site& site, Geometry geometry, double base_azimuth_rad);
+
+  /// dtheta_b (rad) and dv_b (m/s), body, over (t0_s, t1_s].
+  void integrate(const Turntable& table, double t0_s, double t1_s, Vec3& dtheta_b, Vec3& dv_b);
+
+  /// w_ib_b (rad/s) and f_b (m/s^2) at time t_s.
+  void rates_at(const Turntable& table, double t_s, Vec3& w_ib_b, Vec3& f_b) const;
+
+ private:
+  void eval(const Vec3& angle_rad, const Vec3& rate_radps, Vec3& w_ib_b, Vec3& f_b) const;
+
+  Geometry geometry_;
+  Mat3 R_psi0_;    ///< Rz(psi0)
+  Vec3 w_ie_n_;    ///< Earth rate, nav (rad/s)
+  double g_mps2_;  ///< gravity magnitude (m/s^2)
+  // Static fast-path cache.
+  bool cache_valid_ = false;
+  Vec3 cache_angle_rad_ = Vec3::Zero();
+  Vec3 cache_w_ib_b_ = Vec3::Zero();
+  Vec3 cache_f_b_ = Vec3::Zero();
+};
+
+}  // namespace rig::sim

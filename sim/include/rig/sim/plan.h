@@ -1,0 +1,76 @@
+// Calibration plans: positions of the turntable, each followed by
+// rotations. The equal-interval plan is computed from the regular
+// tetrahedron (paper Eq. 13-15); plan files (TOML) hold user sequences.
+// See sim/README.md "Plans".
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rig/calib/rotation.h"
+#include "rig/sim/turntable.h"
+
+namespace rig::sim {
+
+/// One calibration step's motion: turn `axis` by a signed angle.
+struct PlanRotation {
+  int axis = Axis::outer;
+  double angle_rad = 0.5 * kPi;  ///< signed turn (rad); + is the right-handed sense
+  double rate_radps = 0.0;       ///< cruise rate (rad/s); 0 = the plan timing's rate
+  double accel_radps2 = 0.0;     ///< accel (rad/s^2); 0 = the plan timing's accel
+};
+
+/// A position (angles for some axes; absent = stay) and its rotations.
+struct PlanPosition {
+  std::array<std::optional<double>, kNumAxes> angle_rad{};  ///< outer, middle, inner (rad)
+  std::vector<PlanRotation> rotations;
+};
+
+struct Plan {
+  std::string name;
+  std::vector<PlanPosition> positions;
+  int step_count() const {
+    int n = 0;
+    for (const auto& p : positions) n += static_cast<int>(p.rotations.size());
+    return n;
+  }
+};
+
+/// How the plan is run.
+struct PlanTiming {
+  double align_s = 300.0;            ///< static alignment window after each position move (s)
+  double dwell_s = 300.0;            ///< static measurement dwell after each rotation (s)
+  double rate_radps = 1.0 * kDeg;    ///< rotation cruise rate (rad/s); paper 1 deg/s
+  double accel_radps2 = 5.0 * kDeg;  ///< rotation acceleration (rad/s^2)
+  double settle_s = 1.0;             ///< at rest before in position (s), every axis
+};
+
+/// Middle (alpha) and inner (beta) angles of one tetrahedron position (rad).
+struct MiddleInner {
+  double alpha_rad = 0.0;
+  double beta_rad = 0.0;
+};
+
+/// The regular tetrahedron's vertices on the unit sphere, in the paper's order.
+std::array<Vec3, 4> tetrahedron_vertices();
+/// Both solutions of Eq. (13) [cos b cos a, -sin a, sin b cos a] = m, angles
+/// in [0, 2 pi): [0] has cos a >= 0, [1] has cos a < 0.
+std::array<MiddleInner, 2> solve_eq13(const Vec3& m);
+/// The paper's choice (Table 1): the four pre-rotation specific forces
+/// f_b = [-sin b, 0, cos b] distinct and summing to zero, most uniform; ties
+/// go to cos a < 0.
+std::array<MiddleInner, 4> equal_interval_angles();
+/// The 16-step equal-interval plan: at each of the 4 positions (outer at 0)
+/// the outer axis turns +90 deg four times.
+Plan equal_interval_plan();
+
+/// Reads a plan file (TOML, sim/README.md "Plan files"). Throws InputError
+/// naming the file, the key and the fix.
+Plan read_plan_file(const std::filesystem::path& file);
+/// Same, from text; `where` names the source in messages.
+Plan parse_plan_text(const std::string& text, const std::string& where);
+
+}  // namespace rig::sim

@@ -1,0 +1,60 @@
+// IMU output model; see imu_model.h.
+#include "rig/sim/imu_model.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rig::sim {
+
+ImuModel::ImuModel(const ImuErrors& errors, const ImuNoise& noise, uint64_t seed)
+    : applier_(errors), noise_(noise), rng_(seed) {
+  // Start the Gauss-Markov biases in their stationary distribution.
+  for (int i = 0; i < 3; ++i) {
+    if (noise_.gyro_bias_instability_radps > 0)
+      bg_gm_[i] = noise_.gyro_bias_instability_radps * normal_(rng_);
+    if (noise_.accel_bias_instability_mps2 > 0)
+      ba_gm_[i] = noise_.accel_bias_instability_mps2 * normal_(rng_);
+  }
+}
+
+namespace {
+inline double quantise_carry(double x, double lsb, double& rem) {
+  const double v = x + rem;
+  const double q = lsb * std::nearbyint(v / lsb);
+  rem = v - q;
+  return q;
+}
+}  // namespace
+
+void ImuModel::measure(double dt, Vec3& dtheta, Vec3& dv) {
+  if (dt != cached_dt_) {
+    cached_dt_ = dt;
+    sg_ = noise_.gyro_sigma_1s_radps * std::sqrt(dt * 1.0);
+    sa_ = noise_.accel_sigma_1s_mps2 * std::sqrt(dt * 1.0);
+    phi_ = noise_.bias_correlation_s > 0 ? std::exp(-dt / noise_.bias_correlation_s) : 0.0;
+    q_ = std::sqrt(std::max(0.0, 1.0 - phi_ * phi_));
+  }
+  dtheta = applier_.dtheta(dtheta, dt);
+  dv = applier_.dv(dv, dt);
+  if (sg_ > 0)
+    for (int i = 0; i < 3; ++i) dtheta[i] += sg_ * normal_(rng_);
+  if (sa_ > 0)
+    for (int i = 0; i < 3; ++i) dv[i] += sa_ * normal_(rng_);
+  if (noise_.gyro_bias_instability_radps > 0) {
+    dtheta += bg_gm_ * dt;
+    for (int i = 0; i < 3; ++i)
+      bg_gm_[i] = phi_ * bg_gm_[i] + q_ * noise_.gyro_bias_instability_radps * normal_(rng_);
+  }
+  if (noise_.accel_bias_instability_mps2 > 0) {
+    dv += ba_gm_ * dt;
+    for (int i = 0; i < 3; ++i)
+      ba_gm_[i] = phi_ * ba_gm_[i] + q_ * noise_.accel_bias_instability_mps2 * normal_(rng_);
+  }
+  if (noise_.dtheta_lsb_rad > 0)
+    for (int i = 0; i < 3; ++i)
+      dtheta[i] = quantise_carry(dtheta[i], noise_.dtheta_lsb_rad, rem_dtheta_[i]);
+  if (noise_.dv_lsb_mps > 0)
+    for (int i = 0; i < 3; ++i) dv[i] = quantise_carry(dv[i], noise_.dv_lsb_mps, rem_dv_[i]);
+}
+
+}  // namespace rig::sim

@@ -1,0 +1,109 @@
+// Exact increments of the turntable's motion; see kinematics.h.
+#include "rig/sim/kinematics.h"
+
+#include <algorithm>
+
+namespace rig::sim {
+
+Vec3 w_nb_b(Geometry g, const Vec3& angle, const Vec3& rate) {
+  const Mat3 Ry_inn = Ry(angle[2]);
+  if (g == Geometry::horizontal) {
+    const Mat3 M = Rz(angle[1]) * Ry_inn;
+    return M.transpose() * Vec3(rate[0], 0, 0) + Ry_inn.transpose() * Vec3(0, 0, rate[1]) +
+           Vec3(0, rate[2], 0);
+  }
+  const Mat3 M = Rx(angle[1]) * Ry_inn;
+  return M.transpose() * Vec3(0, 0, rate[0]) + Ry_inn.transpose() * Vec3(rate[1], 0, 0) +
+         Vec3(0, rate[2], 0);
+}
+
+IncrementIntegrator::IncrementIntegrator(const Site& site, Geometry geometry,
+                                         double base_azimuth_rad)
+    : geometry_(geometry),
+      R_psi0_(Rz(base_azimuth_rad)),
+      w_ie_n_(site.w_ie_n()),
+      g_mps2_(site.gravity_mps2) {}
+
+void IncrementIntegrator::eval(const Vec3& angle, const Vec3& rate, Vec3& w_ib_b, Vec3& f_b) const {
+  const Mat3 Ry_inn = Ry(angle[2]);
+  Mat3 M;  // middle * inner gimbal rotation
+  Vec3 w;
+  if (geometry_ == Geometry::horizontal) {
+    M = Rz(angle[1]) * Ry_inn;
+    w = M.transpose() * Vec3(rate[0], 0, 0) + Ry_inn.transpose() * Vec3(0, 0, rate[1]);
+    M = (R_psi0_ * Rx(angle[0])) * M;
+  } else {
+    M = Rx(angle[1]) * Ry_inn;
+    w = M.transpose() * Vec3(0, 0, rate[0]) + Ry_inn.transpose() * Vec3(rate[1], 0, 0);
+    M = (R_psi0_ * Rz(angle[0])) * M;
+  }
+  w[1] += rate[2];
+  // M is now C_bn.
+  w_ib_b = w + M.transpose() * w_ie_n_;
+  f_b = f_b_at_rest(M, g_mps2_);
+}
+
+void IncrementIntegrator::rates_at(const Turntable& table, double t, Vec3& w_ib_b,
+                                   Vec3& f_b) const {
+  eval(table.true_angles(t), table.true_rates(t), w_ib_b, f_b);
+}
+
+void IncrementIntegrator::integrate(const Turntable& table, double t0, double t1, Vec3& dtheta_b,
+                                    Vec3& dv_b) {
+  // Breakpoints strictly inside (t0, t1).
+  double cuts[3 * 16 + 2];
+  int n = 0;
+  cuts[n++] = t0;
+  for (int a = 0; a < kNumAxes; ++a)
+    for (const MotionSegment& s : table.timeline(a).segments())
+      if (s.t0_s > t0 && s.t0_s < t1 && n < 3 * 16) cuts[n++] = s.t0_s;
+  if (n == 1) {
+    const double tm = 0.5 * (t0 + t1);
+    bool still = true;
+    Vec3 angle;
+    for (int a = 0; a < kNumAxes; ++a) {
+      const MotionSegment& s = table.timeline(a).at(tm);
+      still = still && s.is_static();
+      angle[a] = s.angle0_rad + s.offset0_rad;
+    }
+    if (still) {
+      if (!cache_valid_ || angle != cache_angle_rad_) {
+        eval(angle, Vec3::Zero(), cache_w_ib_b_, cache_f_b_);
+        cache_angle_rad_ = angle;
+        cache_valid_ = true;
+      }
+      const double dt = t1 - t0;
+      dtheta_b = cache_w_ib_b_ * dt;
+      dv_b = cache_f_b_ * dt;
+      return;
+    }
+  }
+  std::sort(cuts + 1, cuts + n);
+  cuts[n++] = t1;
+  static constexpr double kX[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                                   0.8611363115940526};
+  static constexpr double kW[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
+                                   0.3478548451374538};
+  dtheta_b.setZero();
+  dv_b.setZero();
+  for (int p = 0; p + 1 < n; ++p) {
+    const double a = cuts[p], b = cuts[p + 1];
+    if (!(b > a)) continue;
+    const double half = 0.5 * (b - a), mid = 0.5 * (a + b);
+    const MotionSegment* seg[kNumAxes];
+    for (int ax = 0; ax < kNumAxes; ++ax) seg[ax] = &table.timeline(ax).at(mid);
+    for (int q = 0; q < 4; ++q) {
+      const double t = mid + half * kX[q];
+      Vec3 angle, rate, w, f;
+      for (int ax = 0; ax < kNumAxes; ++ax) {
+        angle[ax] = seg[ax]->true_angle(t);
+        rate[ax] = seg[ax]->true_rate(t);
+      }
+      eval(angle, rate, w, f);
+      dtheta_b += (kW[q] * half) * w;
+      dv_b += (kW[q] * half) * f;
+    }
+  }
+}
+
+}  // namespace rig::sim

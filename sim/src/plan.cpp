@@ -1,0 +1,158 @@
+// Calibration plans; see plan.h and sim/README.md "Plans".
+#include "rig/sim/plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "toml_section.h"
+
+namespace rig::sim {
+
+namespace {
+double wrap_2pi(double a) {
+  a = std::fmod(a, 2.0 * kPi);
+  if (a < 0) a += 2.0 * kPi;
+  return a >= 2.0 * kPi ? 0.0 : a;
+}
+/// Pre-rotation specific force direction at (alpha, beta), outer at 0: C_nb [0,0,1].
+Vec3 f_before_rotation(const MiddleInner& s) {
+  return Vec3(-std::sin(s.beta_rad), 0.0, std::cos(s.beta_rad));
+}
+}  // namespace
+
+std::array<Vec3, 4> tetrahedron_vertices() {
+  const double k = std::sqrt(3.0) / 3.0;
+  return {Vec3(k, k, k), Vec3(-k, -k, k), Vec3(-k, k, -k), Vec3(k, -k, -k)};
+}
+
+std::array<MiddleInner, 2> solve_eq13(const Vec3& m) {
+  // -sin a = m.y; cos a = +-sqrt(1 - m.y^2); then b from cos b cos a = m.x,
+  // sin b cos a = m.z.
+  const double a0 = std::asin(std::clamp(-m.y(), -1.0, 1.0));  // cos a0 >= 0
+  std::array<MiddleInner, 2> out;
+  for (int i = 0; i < 2; ++i) {
+    const double a = i == 0 ? a0 : kPi - a0;
+    const double ca = std::cos(a);
+    out[i] = MiddleInner{wrap_2pi(a), wrap_2pi(std::atan2(m.z() / ca, m.x() / ca))};
+  }
+  return out;
+}
+
+std::array<MiddleInner, 4> equal_interval_angles() {
+  const auto verts = tetrahedron_vertices();
+  std::array<std::array<MiddleInner, 2>, 4> sol;
+  for (int v = 0; v < 4; ++v) sol[v] = solve_eq13(verts[v]);
+  // Try all 16 choices; keep the most uniform set of pre-rotation specific
+  // forces: sum zero, then the largest minimum pairwise distance, then the
+  // most cos a < 0 choices (the paper's Table 1).
+  int best = -1;
+  double best_min_dist = -1.0;
+  int best_neg = -1;
+  for (int c = 0; c < 16; ++c) {
+    Vec3 f[4], sum = Vec3::Zero();
+    int neg = 0;
+    for (int v = 0; v < 4; ++v) {
+      const int pick = (c >> v) & 1;
+      neg += pick;
+      f[v] = f_before_rotation(sol[v][pick]);
+      sum += f[v];
+    }
+    if (sum.norm() > 1e-9) continue;
+    double min_dist = 1e9;
+    for (int i = 0; i < 4; ++i)
+      for (int j = i + 1; j < 4; ++j) min_dist = std::min(min_dist, (f[i] - f[j]).norm());
+    if (min_dist < 1e-9) continue;  // two positions see the same specific force
+    const bool better = min_dist > best_min_dist + 1e-12 ||
+                        (std::fabs(min_dist - best_min_dist) <= 1e-12 && neg > best_neg);
+    if (better) {
+      best = c;
+      best_min_dist = min_dist;
+      best_neg = neg;
+    }
+  }
+  std::array<MiddleInner, 4> out;
+  for (int v = 0; v < 4; ++v) out[v] = sol[v][(best >> v) & 1];
+  return out;
+}
+
+Plan equal_interval_plan() {
+  Plan plan;
+  plan.name = "equal-interval";
+  for (const MiddleInner& s : equal_interval_angles()) {
+    PlanPosition p;
+    p.angle_rad = {0.0, s.alpha_rad, s.beta_rad};
+    p.rotations.assign(4, PlanRotation{Axis::outer, 0.5 * kPi, 0.0, 0.0});
+    plan.positions.push_back(p);
+  }
+  return plan;
+}
+
+Plan parse_plan_text(const std::string& text, const std::string& file) {
+  using detail::TomlSection;
+  const toml::table root = detail::parse_toml(text, file);
+  TomlSection top(root, file, "");
+  Plan plan;
+  plan.name = top.string("name").value_or("user plan");
+  const toml::array* positions = top.array("position");
+  top.finish();
+  if (!positions || positions->empty())
+    throw InputError(file +
+                     ": no [[position]] tables; a plan needs at least one position with "
+                     "its [[position.rotation]] entries");
+  static const char* const kAxisNames[kNumAxes] = {"outer", "middle", "inner"};
+  int index = 0;
+  for (const toml::node& pn : *positions) {
+    const std::string pp = "position[" + std::to_string(++index) + "]";
+    if (!pn.is_table()) throw InputError(file + ": " + pp + " must be a table; write [[position]]");
+    TomlSection ps(*pn.as_table(), file, pp);
+    PlanPosition pos;
+    for (int a = 0; a < kNumAxes; ++a)
+      if (auto v = ps.number(std::string(kAxisNames[a]) + "_deg")) pos.angle_rad[a] = *v * kDeg;
+    const toml::array* rots = ps.array("rotation");
+    ps.finish();
+    if (rots) {
+      int ri = 0;
+      for (const toml::node& rn : *rots) {
+        const std::string rp = pp + ".rotation[" + std::to_string(++ri) + "]";
+        if (!rn.is_table())
+          throw InputError(file + ": " + rp + " must be a table; write [[position.rotation]]");
+        TomlSection rs(*rn.as_table(), file, rp);
+        PlanRotation r;
+        const std::string axis = rs.string("axis").value_or("outer");
+        r.axis = -1;
+        for (int a = 0; a < kNumAxes; ++a)
+          if (axis == kAxisNames[a]) r.axis = a;
+        if (r.axis < 0)
+          rs.fail("axis", "= \"" + axis + "\" is unknown; use outer, middle or inner");
+        auto angle = rs.number("angle_deg");
+        if (!angle)
+          throw InputError(file + ": " + rp + ".angle_deg is missing; give the signed turn in deg");
+        if (*angle == 0.0) rs.fail("angle_deg", "is 0; a rotation must turn the axis");
+        r.angle_rad = *angle * kDeg;
+        if (auto v = rs.non_negative("rate_dps", true)) r.rate_radps = *v * kDeg;
+        if (auto v = rs.non_negative("accel_dps2", true)) r.accel_radps2 = *v * kDeg;
+        double repeat = rs.number("repeat").value_or(1.0);
+        if (repeat < 1 || repeat != std::floor(repeat) || repeat > 1000)
+          rs.fail("repeat", "= " + TomlSection::fmt(repeat) + " must be a whole number 1..1000");
+        rs.finish();
+        for (int k = 0; k < static_cast<int>(repeat); ++k) pos.rotations.push_back(r);
+      }
+    }
+    plan.positions.push_back(pos);
+  }
+  if (plan.step_count() == 0)
+    throw InputError(file + ": the plan has no rotations; add [[position.rotation]] entries");
+  return plan;
+}
+
+Plan read_plan_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot open the plan file; check the path");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_plan_text(ss.str(), file.string());
+}
+
+}  // namespace rig::sim
