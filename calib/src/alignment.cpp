@@ -67,13 +67,16 @@ AlignmentResult align_static(std::span<const ImuSample> samples, double prev_t_s
   r.C_bn = coarse_alignment(r.f_b, r.w_ib_b);
   if (!fine || blocks.size() < 4) return r;
 
-  // Fine loop: navigate the window from the current attitude; the velocity
-  // slope gives the tilt (dv_E/dt = -g phi_N, dv_N/dt = g phi_E) and the
-  // north curvature the heading (d2v_N/dt2 = -g w_N phi_U).
+  // Fine loop: navigate the window from the current attitude and level it
+  // with the velocity slope at the window start (dv_E/dt = -g phi_N,
+  // dv_N/dt = g phi_E); then gyrocompass: turn about Up until the computed
+  // east rate vanishes. Its equilibrium is the analytic one above, which
+  // alignment_sensitivity linearises; the loop removes what the coarse
+  // solution's small-angle nonlinearity leaves.
   NavigatorConfig cfg;
   cfg.site = site;
   const double g = site.gravity_mps2;
-  const double w_N = site.w_ie_n().y();
+  const Vec3 w_ie_n = site.w_ie_n();
   for (int pass = 0; pass < 2; ++pass) {
     Navigator nav(cfg);
     nav.start(r.C_bn);
@@ -88,9 +91,9 @@ AlignmentResult align_static(std::span<const ImuSample> samples, double prev_t_s
     Vec3 phi;
     phi.x() = f.axis[1].Y2 / g;
     phi.y() = -f.axis[0].Y2 / g;
-    phi.z() = std::abs(w_N) > 1e-9 ? -f.axis[1].Y1 / (g * w_N) : 0.0;
+    const Vec3 w_c = r.C_bn * r.w_ib_b;  // computed Earth rate, nav
+    phi.z() = (w_c.x() + phi.y() * w_c.z()) / w_ie_n.y();
     r.C_bn = (Mat3::Identity() + skew(phi)) * r.C_bn;
-    // Re-orthonormalise.
     Eigen::JacobiSVD<Mat3> svd(r.C_bn, Eigen::ComputeFullU | Eigen::ComputeFullV);
     r.C_bn = svd.matrixU() * svd.matrixV().transpose();
   }

@@ -21,7 +21,7 @@ DwellFit QuadraticFitter::solve() const {
     const int dof = n_ > 3 ? n_ - 3 : 1;
     const double s2 = rss / dof;
     AxisFit& a = f.axis[ax];
-    a.C = c[0];
+    a.C = c[0] + v0_[ax];
     a.Y2 = c[1] / T_;
     a.Y1 = 2.0 * c[2] / (T_ * T_);
     a.cov = to_phys * (s2 * inv) * to_phys;

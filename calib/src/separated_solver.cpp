@@ -30,15 +30,21 @@ Vec3 axis_in_body(Geometry g, int axis, const Vec3& ang) {
   const double mid = ang[1], inn = ang[2];
   if (g == Geometry::horizontal) {
     switch (axis) {
-      case 0: return (Rz(mid) * Ry(inn)).transpose() * Vec3::UnitX();
-      case 1: return Ry(inn).transpose() * Vec3::UnitZ();
-      default: return Vec3::UnitY();
+      case 0:
+        return (Rz(mid) * Ry(inn)).transpose() * Vec3::UnitX();
+      case 1:
+        return Ry(inn).transpose() * Vec3::UnitZ();
+      default:
+        return Vec3::UnitY();
     }
   }
   switch (axis) {
-    case 0: return (Rx(mid) * Ry(inn)).transpose() * Vec3::UnitZ();
-    case 1: return Ry(inn).transpose() * Vec3::UnitX();
-    default: return Vec3::UnitY();
+    case 0:
+      return (Rx(mid) * Ry(inn)).transpose() * Vec3::UnitZ();
+    case 1:
+      return Ry(inn).transpose() * Vec3::UnitX();
+    default:
+      return Vec3::UnitY();
   }
 }
 
@@ -92,8 +98,8 @@ SeparatedResult solve_separated(const Run& run) {
   Eigen::VectorXd bg(3 * run.steps.size());
   int ng = 0;
   for (const StepWindow& w : run.steps) {
-    const double pad = std::min({1.0, 0.5 * (w.rotate_start_s - w.align_start_s),
-                                 0.5 * (w.dwell_end_s - w.rotate_end_s)});
+    const double pad = std::min(
+        {1.0, 0.5 * (w.rotate_start_s - w.align_start_s), 0.5 * (w.dwell_end_s - w.rotate_end_s)});
     const SampleRange r =
         samples_inside(run.imu, t_first, w.rotate_start_s - pad, w.rotate_end_s + pad);
     if (r.size() < 2) continue;
@@ -109,8 +115,7 @@ SeparatedResult solve_separated(const Run& run) {
         ++count;
       }
     if (count != 1)
-      throw InputError("steps.csv: step " + std::to_string(w.step) + ": " +
-                       std::to_string(count) +
+      throw InputError("steps.csv: step " + std::to_string(w.step) + ": " + std::to_string(count) +
                        " turntable axes move during the rotation; the separated method needs "
                        "single-axis rotations (use --method systematic)");
     Vec3 theta_true = axis_in_body(info.geometry, moving, ang_a) * d[moving];

@@ -39,7 +39,11 @@ class QuadraticFitter {
     n_ = 0;
   }
   /// One point: time from the dwell start t_s (s) and velocity v_n (m/s).
-  void add(double t_s, const Vec3& v_n) noexcept {
+  void add(double t_s, const Vec3& v_n_abs) noexcept {
+    // Sums are taken about the first point's velocity: keeps the residual
+    // sum of squares well above rounding.
+    if (n_ == 0) v0_ = v_n_abs;
+    const Vec3 v_n = v_n_abs - v0_;
     const double tau = t_s / T_;
     const Eigen::Vector3d x(1.0, tau, tau * tau);
     XtX_.noalias() += x * x.transpose();
@@ -50,12 +54,15 @@ class QuadraticFitter {
   int count() const { return n_; }
   /// Solves; requires count() >= 4.
   DwellFit solve() const;
+  /// Velocity the sums are referred to (m/s).
+  const Vec3& reference() const { return v0_; }
 
  private:
   double T_;
   Eigen::Matrix3d XtX_;
   Eigen::Matrix3d Xty_;  // rows: basis, cols: axis
   Vec3 yty_;
+  Vec3 v0_ = Vec3::Zero();
   int n_ = 0;
 };
 

@@ -4,7 +4,8 @@
 //
 //   attitude: q_nb(k) = q(-w_in_n dt) * q_nb(k-1) * q(phi_b),
 //             phi_b = dtheta + (1/12) dtheta_prev x dtheta   (two-sample coning)
-//   velocity: dv_n = (I - 0.5 [w_in_n dt x]) C_bn(k-1) (dv + 0.5 dtheta x dv + scul)
+//   velocity: dv_n = (I - 0.5 [w_in_n dt x]) C_bn(k-1) (dv + 0.5 dtheta x dv
+//                      + (1/6) dtheta x (dtheta x dv) + scul)
 //             scul = (1/12) (dtheta_prev x dv + dv_prev x dtheta)
 //             v_n += dv_n + (g_n - (2 w_ie_n + w_en_n) x v_n) dt
 //   position: held fixed (static base) or integrated (latitude, longitude;
@@ -58,7 +59,10 @@ class Navigator {
   /// dv_b (m/s), both body.
   void update(const Vec3& dtheta_b, const Vec3& dv_b, double dt_s) noexcept {
     Vec3 phi_b = dtheta_b;
-    Vec3 dv_rot = dv_b + 0.5 * dtheta_b.cross(dv_b);
+    // Rotation compensation to second order: exact to O(dt^4) for a turn at
+    // constant rate with constant specific force in nav (the table case).
+    const Vec3 th_x_dv = dtheta_b.cross(dv_b);
+    Vec3 dv_rot = dv_b + 0.5 * th_x_dv + (1.0 / 6.0) * dtheta_b.cross(th_x_dv);
     if (have_prev_) {
       if (cfg_.coning) phi_b += (1.0 / 12.0) * dtheta_prev_.cross(dtheta_b);
       if (cfg_.sculling)

@@ -12,10 +12,10 @@
 namespace rig {
 
 struct SeparatedResult {
-  ImuErrors estimate;          ///< SI
-  ParamVec sigma;              ///< from each least-squares fit's residuals, SI
-  int static_windows = 0;      ///< used for the accelerometers
-  int rotations = 0;           ///< used for the gyros
+  ImuErrors estimate;              ///< SI
+  ParamVec sigma;                  ///< from each least-squares fit's residuals, SI
+  int static_windows = 0;          ///< used for the accelerometers
+  int rotations = 0;               ///< used for the gyros
   double accel_residual_mps2 = 0;  ///< RMS residual sigma of the accelerometer fit
   double gyro_residual_rad = 0;    ///< RMS residual sigma of the gyro fit (integrated angle)
 };

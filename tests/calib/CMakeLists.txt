@@ -1,0 +1,8 @@
+rig_add_gtest(calib_tests
+  navigator_test.cpp
+  dwell_fit_test.cpp
+  observation_test.cpp
+  solver_test.cpp
+  run_format_test.cpp
+  foreign_runs_test.cpp)
+target_link_libraries(calib_tests PRIVATE rig_calib)

@@ -1,0 +1,56 @@
+// Runs recorded by an independent simulator (tests/data/foreign-runs-50hz.tar.gz,
+// with their truth): the reader and both solvers on files nobody here wrote.
+#include <gtest/gtest.h>
+
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+#include "test_util.h"
+
+using namespace rig;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path foreign_dir() {
+  static fs::path dir = [] {
+    const fs::path d = test::temp_dir("foreign");
+    const auto r = test::run_command("tar xzf " RIG_TEST_DATA_DIR "/foreign-runs-50hz.tar.gz -C " +
+                                     d.string());
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return d;
+  }();
+  return dir;
+}
+}  // namespace
+
+// run-ideal: no noise, no table error, run.json without gravity and Earth
+// rate (WGS-84 and 7.2921151467e-5 rad/s must be used)
+TEST(ForeignRuns, IdealRunRecoveredToMicroUnits) {
+  const rig::Run run = read_run(foreign_dir() / "run-ideal");
+  EXPECT_FALSE(run.info.gravity_given);
+  const Calibration truth = read_calibration(foreign_dir() / "run-ideal.truth.json");
+  const SystematicResult r = solve_systematic(run);
+  EXPECT_TRUE(r.converged);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_NEAR(r.estimate.k[i], truth.parameters.k[i], 1e-3 * param_unit_si(i)) << kParamNames[i];
+  // The separated method is exact too when the turntable is perfect.
+  const SeparatedResult s = solve_separated(run);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_NEAR(s.estimate.k[i], truth.parameters.k[i], 1e-3 * param_unit_si(i)) << kParamNames[i];
+}
+
+// run-noisy: 10 ug / 0.01 deg/h, 1 arcsec table error, wrapped angles, psi0 5 deg
+TEST(ForeignRuns, NoisyRunWithinThreeAndAHalfSigma) {
+  const rig::Run run = read_run(foreign_dir() / "run-noisy");
+  const Calibration truth = read_calibration(foreign_dir() / "run-noisy.truth.json");
+  const SystematicResult r = solve_systematic(run);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LE(r.iterations, 6);
+  for (int i = 0; i < kNumParams; ++i) {
+    EXPECT_GT(r.sigma[i], 0);
+    EXPECT_LT(std::abs(r.estimate.k[i] - truth.parameters.k[i]), 3.5 * r.sigma[i])
+        << kParamNames[i];
+  }
+  const SeparatedResult s = solve_separated(run);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_LT(std::abs(s.estimate.k[i] - truth.parameters.k[i]), 4 * s.sigma[i]) << kParamNames[i];
+}

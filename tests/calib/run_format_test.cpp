@@ -1,0 +1,173 @@
+#include <gtest/gtest.h>
+
+#include "rig/calib/run_format.h"
+#include "synthetic_run.h"
+#include "test_util.h"
+
+using namespace rig;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path write_small_run(const std::string& name) {
+  test::SyntheticConfig cfg;
+  cfg.align_s = cfg.dwell_s = 10;
+  test::SyntheticPosition p;
+  p.C_bn = Mat3::Identity();
+  p.rotations.push_back({Vec3::UnitX(), kPi / 2});
+  const rig::Run run = test::make_synthetic_run(cfg, {p});
+  const fs::path dir = test::temp_dir(name);
+  RunWriter w(dir, run.info);
+  for (const auto& s : run.imu) w.append_imu(s);
+  for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
+  for (const auto& s : run.steps) w.append_step(s);
+  w.close();
+  return dir;
+}
+
+std::string read_error(const fs::path& dir) {
+  try {
+    read_run(dir);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(RunFormat, WriteThenReadRoundTripsExactly) {
+  test::SyntheticConfig cfg;
+  cfg.align_s = cfg.dwell_s = 10;
+  cfg.accel_noise_1s = 1e-4;
+  test::SyntheticPosition p;
+  p.C_bn = Rz(0.1);
+  p.rotations.push_back({Vec3::UnitY(), 0.3});
+  const rig::Run run = test::make_synthetic_run(cfg, {p});
+  const fs::path dir = test::temp_dir("roundtrip");
+  {
+    RunWriter w(dir, run.info);
+    for (const auto& s : run.imu) w.append_imu(s);
+    for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
+    for (const auto& s : run.steps) w.append_step(s);
+  }
+  const rig::Run back = read_run(dir);
+  ASSERT_EQ(back.imu.size(), run.imu.size());
+  for (size_t i = 0; i < run.imu.size(); ++i) {
+    EXPECT_EQ(back.imu[i].t_s, run.imu[i].t_s);
+    EXPECT_EQ(back.imu[i].dtheta_b, run.imu[i].dtheta_b);
+    EXPECT_EQ(back.imu[i].dv_b, run.imu[i].dv_b);
+  }
+  EXPECT_EQ(back.steps.size(), 1u);
+  EXPECT_EQ(back.steps[0].dwell_end_s, run.steps[0].dwell_end_s);
+  EXPECT_DOUBLE_EQ(back.info.site.gravity_mps2, run.info.site.gravity_mps2);
+}
+
+TEST(RunFormat, MissingGravityUsesWgs84AndStandardEarthRate) {
+  const fs::path dir = write_small_run("wgs84");
+  test::write_text(dir / "run.json",
+                   R"({"format":"rig-run/1","site":{"latitude_deg":-33.9,"height_m":0.0},)"
+                   R"("turntable":{"geometry":"horizontal","base_azimuth_deg":0.0},)"
+                   R"("imu":{"rate_hz":50.0},"unknown_key":1})");
+  const rig::Run r = read_run(dir);
+  EXPECT_FALSE(r.info.gravity_given);
+  EXPECT_NEAR(r.info.site.gravity_mps2, 9.79641, 1e-5);  // WGS-84 normal gravity at 33.9 deg
+  EXPECT_EQ(r.info.site.earth_rate_radps, 7.2921151467e-5);
+}
+
+TEST(RunFormat, WrappedTableAnglesAreUnwrapped) {
+  std::vector<TableSample> t;
+  for (int i = 0; i < 50; ++i)
+    t.push_back({i * 0.1, Vec3(std::fmod(350.0 + i, 360.0), 10, 359.0 - i) * kDeg});
+  unwrap_table_angles(t);
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_NEAR(t[i].angle_rad[0], (350.0 + i) * kDeg, 1e-12);
+    EXPECT_NEAR(t[i].angle_rad[2], (359.0 - i) * kDeg, 1e-12);
+  }
+}
+
+struct BadInput {
+  const char* name;
+  const char* file;
+  int line;
+  const char* content;
+  const char* expect;  // substring of the message
+};
+
+class RunFormatBadInput : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(RunFormatBadInput, NamesFileLineAndField) {
+  const BadInput& c = GetParam();
+  const fs::path dir = write_small_run(std::string("bad-") + c.name);
+  if (c.line == 0)
+    test::write_text(dir / c.file, c.content);  // the whole file
+  else
+    test::replace_line(dir / c.file, c.line, c.content);
+  const std::string msg = read_error(dir);
+  EXPECT_NE(msg.find(c.expect), std::string::npos) << "message: " << msg;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, RunFormatBadInput,
+    ::testing::Values(
+        BadInput{"number", "imu.csv", 5, "0.1,abc,0,0,0,0,0.0",
+                 "imu.csv:5: column 2 (dtheta_x_rad)"},
+        BadInput{"missing", "imu.csv", 6, "0.12,0,0,0,0,0", "imu.csv:6: 6 columns, expected 7"},
+        BadInput{"extra", "imu.csv", 7, "0.14,0,0,0,0,0,0,0", "imu.csv:7: more than 7 columns"},
+        BadInput{"nan", "imu.csv", 8, "0.16,nan,0,0,0,0,0", "imu.csv:8: column 2"},
+        BadInput{"inf", "imu.csv", 9, "0.18,0,0,inf,0,0,0", "imu.csv:9: column 4"},
+        BadInput{"time", "imu.csv", 10, "0.01,0,0,0,0,0,9.8", "imu.csv:10: t_s"},
+        BadInput{"header", "imu.csv", 1, "t,a,b,c", "imu.csv:1: header"},
+        BadInput{"table", "table.csv", 2, "x,0,0,0", "table.csv:2: column 1 (t_s)"},
+        BadInput{"steps", "steps.csv", 2, "1,0,5,4,9", "steps.csv:2: times must satisfy"},
+        BadInput{"outside", "steps.csv", 2, "1,0,10,25,99999", "outside the IMU data"},
+        BadInput{
+            "version", "run.json", 0,
+            R"({"format":"rig-run/2","site":{"latitude_deg":1},"turntable":{"geometry":"horizontal"},"imu":{"rate_hz":50}})",
+            "\"rig-run/2\" is not supported"},
+        BadInput{"json", "run.json", 0, "{not json", "not valid JSON"},
+        BadInput{
+            "geometry", "run.json", 0,
+            R"({"format":"rig-run/1","site":{"latitude_deg":1},"turntable":{"geometry":"diagonal"},"imu":{"rate_hz":50}})",
+            "turntable.geometry \"diagonal\" unknown"}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(RunFormat, MissingFileIsNamed) {
+  const fs::path dir = write_small_run("nofile");
+  fs::remove(dir / "table.csv");
+  EXPECT_NE(read_error(dir).find("table.csv: cannot open"), std::string::npos) << read_error(dir);
+}
+
+TEST(RunFormat, CalibrationRoundTripAndMissingParameter) {
+  const fs::path dir = test::temp_dir("calfile");
+  Calibration c;
+  c.method = "systematic";
+  c.parameters = test::paper_errors();
+  c.sigma.setConstant(1e-7);
+  write_calibration(dir / "c.json", c, R"({"iterations": 4})");
+  const Calibration back = read_calibration(dir / "c.json");
+  EXPECT_EQ(back.parameters.k, c.parameters.k);
+  EXPECT_EQ(back.sigma, c.sigma);
+  EXPECT_EQ(back.method, "systematic");
+  std::string text = test::read_text(dir / "c.json");
+  text.replace(text.find("\"Mgzy\""), 6, "\"Mgzq\"");
+  test::write_text(dir / "c.json", text);
+  try {
+    read_calibration(dir / "c.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("Mgzy"), std::string::npos) << e.what();
+  }
+}
+
+// The tool turns bad input into one line and exit code 2, and never crashes.
+TEST(Rigcal, BadInputExitsWithCode2) {
+  const fs::path dir = write_small_run("rigcal-bad");
+  test::replace_line(dir / "imu.csv", 12, "0.2,0,0,zzz,0,0,0");
+  const auto r = test::run_command(std::string(RIG_BIN_DIR) + "/rigcal solve " + dir.string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("imu.csv:12: column 4"), std::string::npos) << r.output;
+  const auto missing =
+      test::run_command(std::string(RIG_BIN_DIR) + "/rigcal solve /nonexistent/run");
+  EXPECT_EQ(missing.exit_code, 2) << missing.output;
+}

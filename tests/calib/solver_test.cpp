@@ -1,0 +1,85 @@
+#include <gtest/gtest.h>
+
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+#include "synthetic_run.h"
+
+using namespace rig;
+
+namespace {
+// Accuracy the issue asks of a noise-free run: 0.02 ppm, 0.1 ug, 0.02 arcsec, 0.0002 deg/h.
+double tolerance(int i) {
+  switch (param_kind(i)) {
+    case ParamKind::scale_factor:
+      return 0.02 * kPpm;
+    case ParamKind::misalignment:
+      return 0.02 * kArcsec;
+    case ParamKind::accel_bias:
+      return 0.1 * kMicroG;
+    case ParamKind::gyro_bias:
+      return 0.0002 * kDegPerHour;
+  }
+  return 0;
+}
+}  // namespace
+
+// GIVEN the paper's plan and preset errors (gyro biases up to 0.7 deg/h,
+//       so the first alignment's heading is degrees off), no noise
+// WHEN solved systematically
+// THEN every parameter is within the noise-free tolerance, which takes more
+//      than one least-squares pass
+TEST(SystematicSolver, NoiseFreePaperPlanRecoversTruth) {
+  test::SyntheticConfig cfg;
+  cfg.errors = test::paper_errors();
+  cfg.site.gravity_mps2 = 9.8;
+  cfg.site.earth_rate_radps = 15.04107 * kDegPerHour;
+  const rig::Run run = test::make_synthetic_run(cfg, test::paper_plan_positions(0.1));
+  const SystematicResult r = solve_systematic(run);
+  EXPECT_TRUE(r.converged);
+  EXPECT_GE(r.iterations, 3);
+  EXPECT_EQ(r.rank, 21);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_NEAR(r.estimate.k[i], cfg.errors.k[i], tolerance(i)) << kParamNames[i];
+
+  SolveOptions one_pass;
+  one_pass.max_iterations = 1;
+  const SystematicResult r1 = solve_systematic(run, one_pass);
+  double worst = 0;
+  for (int i = 0; i < kNumParams; ++i)
+    worst = std::max(worst, std::abs(r1.estimate.k[i] - cfg.errors.k[i]) / tolerance(i));
+  EXPECT_GT(worst, 1.0) << "one pass should not be enough with 0.7 deg/h gyro biases";
+}
+
+// GIVEN only rotations about one body axis
+// THEN the solver refuses and names parameters the plan cannot see
+TEST(SystematicSolver, RankDeficientPlanNamesParameters) {
+  test::SyntheticConfig cfg;
+  cfg.align_s = cfg.dwell_s = 20;
+  test::SyntheticPosition p;
+  p.C_bn = Mat3::Identity();
+  for (int j = 0; j < 4; ++j) p.rotations.push_back({Vec3::UnitX(), kPi / 2});
+  const rig::Run run = test::make_synthetic_run(cfg, {p});
+  try {
+    solve_systematic(run);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("unobservable"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("rank"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("dKgz"), std::string::npos) << msg;
+  }
+}
+
+// GIVEN a dwell shorter than the fit needs THEN a clear error names the step
+TEST(SystematicSolver, ShortDwellIsRefusedWithStepNamed) {
+  test::SyntheticConfig cfg;
+  cfg.dwell_s = 2;
+  const rig::Run run = test::make_synthetic_run(cfg, test::paper_plan_positions());
+  try {
+    solve_systematic(run);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("step 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("dwell"), std::string::npos) << e.what();
+  }
+}
