@@ -1,0 +1,138 @@
+// rigcal plan [--plan equal-interval|FILE] [--sigma-y2 1e-4]: the plan, the
+// rank and condition of its observation matrix, the predicted sigmas.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "rig/calib/systematic_solver.h"
+#include "rig/sim/record.h"
+#include "rig/sim/scenario.h"
+
+namespace rig::rigcal {
+namespace {
+
+struct PlanArgs {
+  std::string plan = "equal-interval";
+  double sigma_y2 = 1e-4;
+  double align_s = 300, dwell_s = 300, rate_dps = 1.0, latitude_deg = 45.0;
+};
+
+/// The paper's Eq. (42) predicted sigmas for sigma(Y2') = 1e-4 m/s^2.
+double paper_eq42(int i) {
+  switch (i) {
+    case rig::dKax:
+      return 1.6868;
+    case rig::dKay:
+      return 1.9752;
+    case rig::dKaz:
+      return 1.5603;
+    case rig::Bax:
+      return 9.9298;
+    case rig::Bay:
+      return 9.9297;
+    case rig::Baz:
+      return 9.9298;
+    case rig::dKgx:
+      return 1.7244;
+    case rig::dKgy:
+      return 1.7581;
+    case rig::dKgz:
+      return 1.3460;
+    case rig::Bgx:
+      return 0.0037;
+    case rig::Bgy:
+      return 0.0035;
+    case rig::Bgz:
+      return 0.0036;
+    default:
+      return NAN;
+  }
+}
+
+int cmd_plan(const PlanArgs& a) {
+  rig::sim::Scenario s = rig::sim::paper_scenario();
+  if (a.plan != "equal-interval") s.plan = rig::sim::read_plan_file(a.plan);
+  s.errors = rig::ImuErrors{};
+  s.noise = rig::sim::ImuNoise{};
+  s.stop_error_sigma_rad = 0;
+  s.imu_rate_hz = 50;
+  s.timing.align_s = a.align_s;
+  s.timing.dwell_s = a.dwell_s;
+  s.timing.rate_radps = a.rate_dps * rig::kDeg;
+  s.site.latitude_rad = a.latitude_deg * rig::kDeg;
+  rig::sim::validate(s, "rigcal plan");
+  std::printf("plan %s: %d positions, %d steps (align %.0f s, dwell %.0f s, %.3g deg/s)\n",
+              s.plan.name.c_str(), static_cast<int>(s.plan.positions.size()), s.plan.step_count(),
+              a.align_s, a.dwell_s, a.rate_dps);
+  static const char* axis_name[] = {"outer", "middle", "inner"};
+  int step = 0;
+  for (size_t p = 0; p < s.plan.positions.size(); ++p) {
+    const auto& pos = s.plan.positions[p];
+    std::printf("  position %zu:", p + 1);
+    for (int ax = 0; ax < 3; ++ax)
+      if (pos.angle_rad[ax])
+        std::printf(" %s %.4f deg", axis_name[ax], *pos.angle_rad[ax] / rig::kDeg);
+    std::printf("\n");
+    for (const auto& r : pos.rotations)
+      std::printf("    step %2d: turn %s by %+.1f deg\n", ++step, axis_name[r.axis],
+                  r.angle_rad / rig::kDeg);
+  }
+  // Phi from a noise-free, error-free emulated run of the plan.
+  rig::sim::MemoryRunSink sink(static_cast<size_t>(rig::sim::expected_imu_samples(s)));
+  rig::sim::simulate(s, 1, sink);
+  const auto steps = rig::observe_steps(sink.run, rig::Compensator(), rig::StepOptions{});
+  Eigen::MatrixXd Phi;
+  Eigen::VectorXd Y2;
+  rig::stack_observations(steps, Phi, Y2);
+  const rig::LeastSquaresResult ls =
+      rig::solve_least_squares(Phi, Eigen::VectorXd::Zero(Phi.rows()));
+  std::printf("\nobservation matrix Phi: %d x 21, rank %d, condition %.4g (columns normalised)\n",
+              static_cast<int>(Phi.rows()), ls.rank, ls.condition);
+  if (ls.rank < rig::kNumParams) {
+    std::printf("unobservable: %s\n", rig::join_names(ls.unobservable, rig::param_names()).c_str());
+    return rig::kExitUsage;
+  }
+  std::printf("\npredicted 1-sigma for sigma(Y2) = %.3g m/s^2 on every observation:\n", a.sigma_y2);
+  std::printf("%-6s %-7s %12s %12s\n", "param", "unit", "rigcal", "paper Eq.42");
+  for (int i = 0; i < rig::kNumParams; ++i) {
+    const double sig = a.sigma_y2 * std::sqrt(ls.cov_unit(i, i)) / rig::param_unit_si(i);
+    const double p = paper_eq42(i) * a.sigma_y2 / 1e-4;
+    const std::string name(rig::kParamNames[i]), unit(rig::param_unit_name(i));
+    if (std::isnan(p) || a.plan != "equal-interval")
+      std::printf("%-6s %-7s %12.4f %12s\n", name.c_str(), unit.c_str(), sig, "-");
+    else
+      std::printf("%-6s %-7s %12.4f %12.4f\n", name.c_str(), unit.c_str(), sig, p);
+  }
+  if (a.plan == "equal-interval")
+    std::printf(
+        "\nWhere they differ: the paper's Eq. (42) does not follow from its own model under\n"
+        "any consistent reading we found. Its bias sigmas equal sigma(Y2) itself (9.93 ug for\n"
+        "1e-4 m/s^2), as if each bias were seen once with unit gain, while 16 steps x 3 axes\n"
+        "observe each bias many times (ours: ~4x smaller); its scale-factor and gyro-bias\n"
+        "sigmas are 2.5-4x smaller than these 48 observations allow, with no single factor\n"
+        "(units, g, rotation time) mapping one set onto the other. Its expanded Phi\n"
+        "(Eq. 24/34/36/37) carries typos; ours is derived from the linearised error model\n"
+        "along the navigated trajectory (calib/README.md) and checked against finite\n"
+        "differences of the navigator. For a real run, `rigcal solve` scales these by the\n"
+        "measured Y2 scatter (about 1.8e-5 m/s^2 for the paper's noise and 300 s dwells).\n");
+  return rig::kExitOk;
+}
+
+}  // namespace
+
+Command add_plan_command(CLI::App& app) {
+  auto a = std::make_shared<PlanArgs>();
+  auto* plan = app.add_subcommand("plan", "print a plan, its observability and predicted sigmas");
+  plan->add_option("--plan", a->plan, "equal-interval or a plan file (TOML, see sim/README.md)");
+  plan->add_option("--sigma-y2", a->sigma_y2, "1-sigma of each Y2 observation (m/s^2)")
+      ->check(CLI::PositiveNumber);
+  plan->add_option("--align-s", a->align_s, "alignment window (s)")->check(CLI::PositiveNumber);
+  plan->add_option("--dwell-s", a->dwell_s, "dwell (s)")->check(CLI::PositiveNumber);
+  plan->add_option("--rate-dps", a->rate_dps, "rotation rate (deg/s)")->check(CLI::PositiveNumber);
+  plan->add_option("--latitude-deg", a->latitude_deg, "site latitude (deg)")
+      ->check(CLI::Range(-89.0, 89.0));
+  return [plan, a]() -> int { return *plan ? cmd_plan(*a) : -1; };
+}
+
+}  // namespace rig::rigcal

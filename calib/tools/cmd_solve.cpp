@@ -1,0 +1,113 @@
+// rigcal solve RUN_DIR [-o calibration.json] [--method systematic|separated]
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "commands.h"
+#include "rig/calib/report.h"
+#include "rig/calib/run_format.h"
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+
+namespace rig::rigcal {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct SolveArgs {
+  std::string run_dir;
+  std::string output;
+  std::string method = "systematic";
+  std::string truth;
+  int iterations = 8;
+  int threads = 0;
+  bool quiet = false;
+};
+
+int cmd_solve(const SolveArgs& a) {
+  const auto t0 = Clock::now();
+  rig::Run run = rig::read_run(a.run_dir);
+  const double t_parse = seconds_since(t0);
+  if (!a.quiet)
+    std::fprintf(stderr, "rigcal: read %zu IMU samples, %zu steps in %.2f s\n", run.imu.size(),
+                 run.steps.size(), t_parse);
+  rig::Calibration cal;
+  cal.method = a.method;
+  cal.has_sigma = true;
+  nlohmann::json extra;
+  if (a.method == "systematic") {
+    rig::SolveOptions opt;
+    opt.max_iterations = a.iterations;
+    opt.threads = a.threads;
+    if (!a.quiet)
+      opt.progress = [](int it, double worst) {
+        std::fprintf(stderr, "rigcal: iteration %d: largest update %.3g sigma\n", it, worst);
+      };
+    const auto t1 = Clock::now();
+    const rig::SystematicResult r = rig::solve_systematic(run, opt);
+    const double t_solve = seconds_since(t1);
+    cal.parameters = r.estimate;
+    cal.sigma = r.sigma;
+    extra["iterations"] = r.iterations;
+    extra["converged"] = r.converged;
+    extra["rank"] = r.rank;
+    extra["condition"] = r.condition;
+    extra["residual_sigma_mps2"] = r.residual_sigma_mps2;
+    nlohmann::json fits = nlohmann::json::array();
+    for (const auto& s : r.steps) {
+      nlohmann::json f;
+      f["step"] = s.step;
+      f["Y2_mps2"] = {s.fit.axis[0].Y2, s.fit.axis[1].Y2, s.fit.axis[2].Y2};
+      f["Y1_mps3"] = {s.fit.axis[0].Y1, s.fit.axis[1].Y1, s.fit.axis[2].Y1};
+      f["C_mps"] = {s.fit.axis[0].C, s.fit.axis[1].C, s.fit.axis[2].C};
+      f["residual_rms_mps"] = {s.fit.axis[0].residual_rms, s.fit.axis[1].residual_rms,
+                               s.fit.axis[2].residual_rms};
+      fits.push_back(f);
+    }
+    extra["fits"] = fits;
+    if (!a.quiet)
+      std::fprintf(stderr, "rigcal: %s after %d iteration(s), solve %.2f s, s = %.3g m/s^2\n",
+                   r.converged ? "converged" : "NOT converged", r.iterations, t_solve,
+                   r.residual_sigma_mps2);
+  } else {
+    const rig::SeparatedResult r = rig::solve_separated(run);
+    cal.parameters = r.estimate;
+    cal.sigma = r.sigma;
+    extra["static_windows"] = r.static_windows;
+    extra["rotations"] = r.rotations;
+    extra["accel_residual_mps2"] = r.accel_residual_mps2;
+    extra["gyro_residual_rad"] = r.gyro_residual_rad;
+  }
+  std::optional<rig::ParamVec> truth;
+  if (!a.truth.empty()) truth = rig::read_calibration(a.truth).parameters.k;
+  std::fputs(rig::parameter_table(cal.parameters.k, cal.sigma, truth).c_str(), stdout);
+  if (!a.output.empty()) {
+    rig::write_calibration(a.output, cal, extra.dump());
+    if (!a.quiet) std::fprintf(stderr, "rigcal: wrote %s\n", a.output.c_str());
+  }
+  return rig::kExitOk;
+}
+
+}  // namespace
+
+Command add_solve_command(CLI::App& app) {
+  auto a = std::make_shared<SolveArgs>();
+  auto* solve = app.add_subcommand("solve", "calibrate a recorded run directory");
+  solve->add_option("run_dir", a->run_dir, "rig-run/1 directory")->required();
+  solve->add_option("-o,--output", a->output, "write rig-calibration/1 here");
+  solve->add_option("--method", a->method, "systematic or separated")
+      ->check(CLI::IsMember({"systematic", "separated"}));
+  solve->add_option("--iterations", a->iterations, "maximum iterations (systematic)")
+      ->check(CLI::Range(1, 50));
+  solve->add_option("--truth", a->truth, "rig-calibration/1 truth to compare against");
+  solve->add_option("--threads", a->threads, "worker threads (0: one per core)");
+  solve->add_flag("-q,--quiet", a->quiet, "no progress on stderr");
+  return [solve, a]() -> int { return *solve ? cmd_solve(*a) : -1; };
+}
+
+}  // namespace rig::rigcal
