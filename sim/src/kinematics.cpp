@@ -48,8 +48,8 @@ void IncrementIntegrator::rates_at(const Turntable& table, double t, Vec3& w_ib_
   eval(table.true_angles(t), table.true_rates(t), w_ib_b, f_b);
 }
 
-void IncrementIntegrator::integrate(const Turntable& table, double t0, double t1, Vec3& dtheta_b,
-                                    Vec3& dv_b) {
+void IncrementIntegrator::integrate(const Turntable& table, double t0, double t1, double dt,
+                                    Vec3& dtheta_b, Vec3& dv_b) {
   // Breakpoints strictly inside (t0, t1).
   double cuts[3 * 16 + 2];
   int n = 0;
@@ -72,7 +72,6 @@ void IncrementIntegrator::integrate(const Turntable& table, double t0, double t1
         cache_angle_rad_ = angle;
         cache_valid_ = true;
       }
-      const double dt = t1 - t0;
       dtheta_b = cache_w_ib_b_ * dt;
       dv_b = cache_f_b_ * dt;
       return;

@@ -33,7 +33,8 @@ PlannedProfile plan_move(double t0, double angle0, double rate0, double target, 
   const double acc1 = v_peak >= u ? a : -a;
   const double d1 = (v_peak * v_peak - u * u) / (2.0 * acc1);
   const double d3 = v_peak * v_peak / (2.0 * a);
-  const double d2 = std::max(0.0, D - d1 - d3);
+  // Cruise only when the rate limit caps the peak (else d2 is 0 up to rounding).
+  const double d2 = v_peak < max_rate ? 0.0 : std::max(0.0, D - d1 - d3);
   const double T1 = std::fabs(v_peak - u) / a;
   const double T2 = v_peak > 0.0 ? d2 / v_peak : 0.0;
   const double T3 = v_peak / a;

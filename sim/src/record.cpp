@@ -120,7 +120,7 @@ class Recorder {
     }
     ImuSample smp;
     smp.t_s = t1;
-    integrator_.integrate(table_, t0, t1, smp.dtheta_b, smp.dv_b);
+    integrator_.integrate(table_, t0, t1, dt_, smp.dtheta_b, smp.dv_b);
     imu_.measure(dt_, smp.dtheta_b, smp.dv_b);
     sink_.on_imu(smp);
     ++k_;
@@ -175,7 +175,7 @@ int64_t expected_imu_samples(const Scenario& s) {
     }
     end = t.now();
   }
-  return static_cast<int64_t>(std::ceil(end * q.imu_rate_hz)) + 1;
+  return static_cast<int64_t>(std::ceil(end * q.imu_rate_hz));
 }
 
 Calibration truth_calibration(const Scenario& s) {

@@ -1,1 +1,89 @@
+// The rigsim binary as a subprocess: a good run, and bad input -> exit 2
+// with the key or path named.
 #include <gtest/gtest.h>
+
+#include "rig/calib/run_format.h"
+#include "sim_test_util.h"
+
+namespace rig::sim {
+namespace {
+
+using testing::run_command;
+using testing::temp_dir;
+using testing::write_text;
+
+const std::string kRigsim = std::string(RIG_BIN_DIR) + "/rigsim";
+const std::string kShort = " --align-s 5 --dwell-s 5 --rate-dps 10 --imu-rate-hz 50";
+
+TEST(RigsimCli, RecordsARunWithTruthAndSummary) {
+  const auto dir = temp_dir("cli");
+  const auto r = run_command(kRigsim + " record --scenario paper --seed 3 -o " +
+                             (dir / "run").string() + kShort + " --wrap-angles --no-noise");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("IMU samples"), std::string::npos);
+  EXPECT_NE(r.output.find((dir / "run").string()), std::string::npos);
+  const rig::Run run = read_run(dir / "run");
+  EXPECT_EQ(run.steps.size(), 16u);
+  EXPECT_DOUBLE_EQ(run.info.imu_rate_hz, 50.0);
+  const Calibration truth = read_calibration(dir / "run" / "truth.json");
+  EXPECT_EQ(truth.method, "truth");
+  EXPECT_TRUE(truth.has_sigma);
+  EXPECT_DOUBLE_EQ(truth.parameters.k[dKax], 200 * kPpm);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RigsimCli, ScenarioFileWithUnknownKeyExits2NamingIt) {
+  const auto dir = temp_dir("cli");
+  write_text(dir / "bad.toml", "[imu]\nrate = 100\n");
+  const auto r = run_command(kRigsim + " record --scenario " + (dir / "bad.toml").string() +
+                             " -o " + (dir / "run").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("bad.toml:2: imu.rate is not a known key"), std::string::npos)
+      << r.output;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RigsimCli, NegativeRateExits2NamingTheKey) {
+  const auto dir = temp_dir("cli");
+  write_text(dir / "neg.toml", "[plan]\nrate_dps = -1.0\n");
+  auto r = run_command(kRigsim + " record --scenario " + (dir / "neg.toml").string() + " -o " +
+                       (dir / "run").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("plan.rate_dps"), std::string::npos) << r.output;
+  r = run_command(kRigsim + " record -o " + (dir / "run").string() + " --rate-dps -2");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--rate-dps"), std::string::npos) << r.output;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RigsimCli, ImuRateOutOfRangeExits2NamingIt) {
+  const auto dir = temp_dir("cli");
+  auto r = run_command(kRigsim + " record -o " + (dir / "run").string() + " --imu-rate-hz 5000");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("--imu-rate-hz"), std::string::npos) << r.output;
+  write_text(dir / "slow.toml", "[imu]\nrate_hz = 20\n");
+  r = run_command(kRigsim + " record --scenario " + (dir / "slow.toml").string() + " -o " +
+                  (dir / "run").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("imu.rate_hz = 20 is out of range"), std::string::npos) << r.output;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RigsimCli, UnwritableOutputExits2NamingThePath) {
+  const auto dir = temp_dir("cli");
+  write_text(dir / "afile", "x");
+  const std::string out = (dir / "afile" / "run").string();  // below a regular file
+  const auto r = run_command(kRigsim + " record -o " + out + kShort);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(out), std::string::npos) << r.output;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RigsimCli, MissingScenarioFileExits2NamingIt) {
+  const auto r = run_command(kRigsim + " record --scenario /no/such.toml -o /tmp/never");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("/no/such.toml"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace rig::sim

@@ -245,6 +245,7 @@ struct ModbusSlave::Impl {
     const bool tcp = listen_fd >= 0;
     while (!stopping) {
       check_watchdog();
+      refresh_map();  // the table runs on even when nobody asks
       fd_set rd;
       FD_ZERO(&rd);
       int maxfd = -1;

@@ -29,8 +29,16 @@ class IncrementIntegrator {
  public:
   IncrementIntegrator(const Site& site, Geometry geometry, double base_azimuth_rad);
 
-  /// dtheta_b (rad) and dv_b (m/s), body, over (t0_s, t1_s].
-  void integrate(const Turntable& table, double t0_s, double t1_s, Vec3& dtheta_b, Vec3& dv_b);
+  /// dtheta_b (rad) and dv_b (m/s), body, over (t0_s, t1_s]. `dt_s` is the
+  /// interval's exact length (s), e.g. 1 / rate for sample times k / rate:
+  /// the difference of two large doubles t1 - t0 is off by up to an ulp of
+  /// t (1e-13 s at 1000 s), so the static closed form uses dt_s; moving
+  /// pieces use their own lengths (the error there is below 1e-12 rad).
+  void integrate(const Turntable& table, double t0_s, double t1_s, double dt_s, Vec3& dtheta_b,
+                 Vec3& dv_b);
+  void integrate(const Turntable& table, double t0_s, double t1_s, Vec3& dtheta_b, Vec3& dv_b) {
+    integrate(table, t0_s, t1_s, t1_s - t0_s, dtheta_b, dv_b);
+  }
 
   /// w_ib_b (rad/s) and f_b (m/s^2) at time t_s.
   void rates_at(const Turntable& table, double t_s, Vec3& w_ib_b, Vec3& f_b) const;

@@ -1,0 +1,57 @@
+// Streams an emulated IMU onto a CAN transport as rig-imu-can/1 frames at
+// its sample rate in simulated time, paced against the wall clock.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <functional>
+#include <thread>
+
+#include "rig/drivers/can_transport.h"
+
+namespace rig::sim::serve {
+
+/// One IMU sample in SI (what an IMU producer hands the publisher).
+struct ImuIncrement {
+  double t_s = 0;                 ///< end of the interval, IMU time (s)
+  std::array<double, 3> dtheta_rad{};  ///< body angle increment (rad)
+  std::array<double, 3> dv_mps{};      ///< body velocity increment (m/s)
+  uint8_t status = 0;             ///< proto::imu::StatusBit set
+};
+
+/// Produces the sample ending at t_s (s). Called from the publisher thread.
+using ImuProducer = std::function<ImuIncrement(double t_s)>;
+
+struct PublisherOptions {
+  double rate_hz = 200.0;     ///< IMU sample rate (Hz)
+  double time_scale = 1.0;    ///< simulated s per wall s; 0 = as fast as possible
+  uint32_t base_id = 0x100;
+  double temperature_c = 25.0;
+  double t0_s = 0.0;          ///< simulated time of the first interval's start (s)
+  uint64_t max_samples = 0;   ///< stop after this many (0 = until stop())
+};
+
+class ImuPublisher {
+ public:
+  ImuPublisher(drivers::CanTransport& bus, ImuProducer producer, PublisherOptions opt);
+  ~ImuPublisher();
+  void start();
+  void stop();
+  /// True once max_samples are sent (or after stop()).
+  bool done() const { return done_.load(); }
+  uint64_t samples_sent() const { return sent_.load(); }
+  /// Simulated time of the last sample sent (s).
+  double sim_time_s() const { return t_.load(); }
+
+ private:
+  void run();
+  drivers::CanTransport& bus_;
+  ImuProducer producer_;
+  PublisherOptions opt_;
+  std::thread thread_;
+  std::atomic<bool> stopping_{false}, done_{false};
+  std::atomic<uint64_t> sent_{0};
+  std::atomic<double> t_{0};
+};
+
+}  // namespace rig::sim::serve

@@ -1,0 +1,73 @@
+#include "rig/sim/serve/imu_publisher.h"
+
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "rig/proto/imu_can.h"
+
+namespace rig::sim::serve {
+
+namespace imu = proto::imu;
+
+ImuPublisher::ImuPublisher(drivers::CanTransport& bus, ImuProducer producer, PublisherOptions opt)
+    : bus_(bus), producer_(std::move(producer)), opt_(opt) {}
+ImuPublisher::~ImuPublisher() { stop(); }
+
+void ImuPublisher::start() { thread_ = std::thread([this] { run(); }); }
+void ImuPublisher::stop() {
+  stopping_ = true;
+  if (thread_.joinable()) thread_.join();
+  done_ = true;
+}
+
+void ImuPublisher::run() {
+  using clock = std::chrono::steady_clock;
+  const double dt = 1.0 / opt_.rate_hz;
+  const auto wall0 = clock::now();
+  const uint64_t health_every = std::max<uint64_t>(1, static_cast<uint64_t>(opt_.rate_hz / 10));
+  imu::Quantizer q;
+  std::vector<proto::CanFrame> batch;
+  batch.reserve(1024);
+  uint8_t latched = 0;
+  for (uint64_t k = 1; !stopping_; ++k) {
+    const double t = opt_.t0_s + static_cast<double>(k) * dt;
+    if (opt_.time_scale > 0) {
+      const auto due = wall0 + std::chrono::duration_cast<clock::duration>(
+                                   std::chrono::duration<double>((t - opt_.t0_s) / opt_.time_scale));
+      if (due > clock::now()) {
+        if (!batch.empty()) {
+          bus_.send(batch);
+          batch.clear();
+        }
+        std::this_thread::sleep_until(due);
+      }
+    }
+    const ImuIncrement inc = producer_(t);
+    imu::WireSample w;
+    w.status = inc.status;
+    q.quantize(inc.dtheta_rad.data(), inc.dv_mps.data(), w);
+    w.counter = static_cast<uint16_t>(k);
+    w.time_us = static_cast<uint32_t>(static_cast<uint64_t>(std::llround(inc.t_s * 1e6)));
+    latched |= w.status;
+    for (const auto& f : imu::encode_sample(w, opt_.base_id)) batch.push_back(f);
+    if (k % health_every == 0) {
+      batch.push_back(imu::encode_health(
+          {w.counter, static_cast<int16_t>(std::lround(opt_.temperature_c / imu::kTemperatureLsbC)),
+           static_cast<uint16_t>(std::lround(opt_.rate_hz)), latched},
+          opt_.base_id));
+      latched = 0;
+    }
+    if (batch.size() >= 1000) {
+      bus_.send(batch);
+      batch.clear();
+    }
+    sent_ = k;
+    t_ = t;
+    if (opt_.max_samples && k >= opt_.max_samples) break;
+  }
+  if (!batch.empty()) bus_.send(batch);
+  done_ = true;
+}
+
+}  // namespace rig::sim::serve
