@@ -12,9 +12,13 @@ namespace imu = proto::imu;
 
 ImuPublisher::ImuPublisher(drivers::CanTransport& bus, ImuProducer producer, PublisherOptions opt)
     : bus_(bus), producer_(std::move(producer)), opt_(opt) {}
-ImuPublisher::~ImuPublisher() { stop(); }
+ImuPublisher::~ImuPublisher() {
+  stop();
+}
 
-void ImuPublisher::start() { thread_ = std::thread([this] { run(); }); }
+void ImuPublisher::start() {
+  thread_ = std::thread([this] { run(); });
+}
 void ImuPublisher::stop() {
   stopping_ = true;
   if (thread_.joinable()) thread_.join();
@@ -33,8 +37,9 @@ void ImuPublisher::run() {
   for (uint64_t k = 1; !stopping_; ++k) {
     const double t = opt_.t0_s + static_cast<double>(k) * dt;
     if (opt_.time_scale > 0) {
-      const auto due = wall0 + std::chrono::duration_cast<clock::duration>(
-                                   std::chrono::duration<double>((t - opt_.t0_s) / opt_.time_scale));
+      const auto due =
+          wall0 + std::chrono::duration_cast<clock::duration>(
+                      std::chrono::duration<double>((t - opt_.t0_s) / opt_.time_scale));
       if (due > clock::now()) {
         if (!batch.empty()) {
           bus_.send(batch);

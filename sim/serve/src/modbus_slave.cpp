@@ -54,12 +54,18 @@ struct ModbusSlave::Impl {
   bool wd_lapsed = false;
 
   static double now_wall() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
   }
 
   Impl(ModbusSlave& s, TableBackend& t, std::mutex& m, std::function<double()> now,
        drivers::TurntableSpec sp, SlaveOptions o)
-      : self(s), table(t), table_mutex(m), sim_now(std::move(now)), spec(std::move(sp)), opt(o),
+      : self(s),
+        table(t),
+        table_mutex(m),
+        sim_now(std::move(now)),
+        spec(std::move(sp)),
+        opt(o),
         what(drivers::to_string(spec)) {}
 
   ~Impl() {
@@ -94,7 +100,8 @@ struct ModbusSlave::Impl {
       if (!ctx) throw DriverError(what + ": cannot create the RTU context");
       modbus_set_slave(ctx, opt.slave_id);
       if (modbus_connect(ctx) < 0)
-        throw DriverError(what + ": cannot open the device: " + std::string(modbus_strerror(errno)));
+        throw DriverError(what +
+                          ": cannot open the device: " + std::string(modbus_strerror(errno)));
     }
     refresh_map();
     thread = std::thread([this] { run(); });
@@ -166,7 +173,8 @@ struct ModbusSlave::Impl {
     // The registers as they will be after the write.
     uint16_t nr[kMapSize];
     std::memcpy(nr, map->tab_registers, sizeof nr);
-    for (int i = 0; i < count; ++i) nr[addr + i] = static_cast<uint16_t>(vals[2 * i] << 8 | vals[2 * i + 1]);
+    for (int i = 0; i < count; ++i)
+      nr[addr + i] = static_cast<uint16_t>(vals[2 * i] << 8 | vals[2 * i + 1]);
     auto written = [&](int reg) { return reg >= addr && reg < addr + count; };
     const auto o = opt.word_order;
     wd_last_s = now_wall();  // any write refreshes the watchdog
@@ -198,8 +206,9 @@ struct ModbusSlave::Impl {
       } else if (wd_lapsed) {
         r = Refusal::not_permitted;
       } else if (mode == mb::kModePosition) {
-        r = table.command_position(a, mb::angle_rad_from_counts(proto::get_i64(b + mb::kAxTargetPos, o)),
-                                   proto::get_f32(b + mb::kAxTargetRate, o) * kDeg);
+        r = table.command_position(
+            a, mb::angle_rad_from_counts(proto::get_i64(b + mb::kAxTargetPos, o)),
+            proto::get_f32(b + mb::kAxTargetRate, o) * kDeg);
       } else if (mode == mb::kModeRate) {
         r = table.command_rate(a, proto::get_f32(b + mb::kAxTargetRate, o) * kDeg);
       } else {
@@ -288,8 +297,10 @@ struct ModbusSlave::Impl {
         }
       } else if (FD_ISSET(modbus_get_socket(ctx), &rd)) {
         const int n = modbus_receive(ctx, req);
-        if (n > 0) answer(req, n);
-        else if (n < 0) modbus_flush(ctx);
+        if (n > 0)
+          answer(req, n);
+        else if (n < 0)
+          modbus_flush(ctx);
       }
     }
   }
@@ -299,7 +310,11 @@ ModbusSlave::ModbusSlave(TableBackend& table, std::mutex& m, std::function<doubl
                          drivers::TurntableSpec spec, SlaveOptions opt)
     : impl_(std::make_unique<Impl>(*this, table, m, std::move(now), std::move(spec), opt)) {}
 ModbusSlave::~ModbusSlave() = default;
-void ModbusSlave::start() { impl_->start(); }
-void ModbusSlave::stop() { impl_->stop(); }
+void ModbusSlave::start() {
+  impl_->start();
+}
+void ModbusSlave::stop() {
+  impl_->stop();
+}
 
 }  // namespace rig::sim::serve

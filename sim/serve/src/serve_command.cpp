@@ -1,5 +1,5 @@
-#include <csignal>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <thread>
 
@@ -15,7 +15,9 @@ namespace rig::sim::serve {
 
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
+void on_signal(int) {
+  g_stop = 1;
+}
 
 struct ServeArgs {
   std::string scenario = "paper";
@@ -32,7 +34,8 @@ struct ServeArgs {
 
 int run_serve(const ServeArgs& a) {
   const auto order = proto::parse_word_order(a.word_order);
-  if (!order) throw InputError("--word-order \"" + a.word_order + "\": use high-first or low-first");
+  if (!order)
+    throw InputError("--word-order \"" + a.word_order + "\": use high-first or low-first");
   if (a.scenario != "paper")
     throw InputError("--scenario \"" + a.scenario + "\": only \"paper\" is served for now");
   if (!(a.imu_rate_hz > 0 && a.imu_rate_hz <= 10000))
@@ -44,7 +47,8 @@ int run_serve(const ServeArgs& a) {
   std::mutex table_mutex;
   const auto wall0 = std::chrono::steady_clock::now();
   auto sim_now = [&]() {
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     return a.time_scale > 0 ? wall * a.time_scale : wall;
   };
   ModbusSlave slave(table, table_mutex, sim_now, tt_spec, {*order, 1});
@@ -52,7 +56,8 @@ int run_serve(const ServeArgs& a) {
   PublisherOptions po;
   po.rate_hz = a.imu_rate_hz;
   po.time_scale = a.time_scale;
-  ImuPublisher pub(*bus, perfect_imu_on(table, table_mutex, a.latitude_deg * kDeg, a.imu_rate_hz), po);
+  ImuPublisher pub(*bus, perfect_imu_on(table, table_mutex, a.latitude_deg * kDeg, a.imu_rate_hz),
+                   po);
   pub.start();
   if (!a.truth_out.empty()) {
     Calibration truth;
@@ -76,13 +81,15 @@ int run_serve(const ServeArgs& a) {
 }
 }  // namespace
 
-ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_rad, double rate_hz) {
+ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_rad,
+                           double rate_hz) {
   struct State {
     bool first = true;
     Mat3 C_prev = Mat3::Identity();
   };
   auto st = std::make_shared<State>();
-  const Vec3 w_ie_n(0.0, kEarthRateWgs84 * std::cos(latitude_rad), kEarthRateWgs84 * std::sin(latitude_rad));
+  const Vec3 w_ie_n(0.0, kEarthRateWgs84 * std::cos(latitude_rad),
+                    kEarthRateWgs84 * std::sin(latitude_rad));
   const Vec3 f_n(0.0, 0.0, kStandardGravity);
   const double dt = 1.0 / rate_hz;
   return [&table, &m, st, w_ie_n, f_n, dt](double t_s) {
@@ -99,7 +106,8 @@ ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_r
     }
     // Table rotation over the interval (body), plus Earth rate seen in body.
     const Vec3 dth = rotvec_from_dcm(st->C_prev.transpose() * C) + C.transpose() * w_ie_n * dt;
-    const Mat3 C_mid = quat_from_rotvec(0.5 * rotvec_from_dcm(st->C_prev.transpose() * C)).toRotationMatrix();
+    const Mat3 C_mid =
+        quat_from_rotvec(0.5 * rotvec_from_dcm(st->C_prev.transpose() * C)).toRotationMatrix();
     const Vec3 dv = (st->C_prev * C_mid).transpose() * f_n * dt;
     st->C_prev = C;
     ImuIncrement inc;
@@ -114,7 +122,8 @@ ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_r
 
 ServeCommand add_serve_command(CLI::App& app) {
   auto args = std::make_shared<ServeArgs>();
-  auto* sub = app.add_subcommand("serve", "emulated rig on the wires: Modbus turntable, IMU on CAN");
+  auto* sub =
+      app.add_subcommand("serve", "emulated rig on the wires: Modbus turntable, IMU on CAN");
   sub->add_option("--scenario", args->scenario, "scenario name")->capture_default_str();
   sub->add_option("--seed", args->seed, "random seed")->capture_default_str();
   sub->add_option("--modbus", args->modbus, "modbus-tcp:HOST:PORT or modbus-rtu:DEVICE:BAUD:8N1")
@@ -125,10 +134,12 @@ ServeCommand add_serve_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--imu-rate", args->imu_rate_hz, "IMU sample rate (Hz)")->capture_default_str();
   sub->add_option("--latitude", args->latitude_deg, "site latitude (deg)")->capture_default_str();
-  sub->add_option("--word-order", args->word_order, "Modbus 32-bit word order: high-first|low-first")
+  sub->add_option("--word-order", args->word_order,
+                  "Modbus 32-bit word order: high-first|low-first")
       ->capture_default_str();
   sub->add_option("--truth-out", args->truth_out, "write the true IMU errors (rig-calibration/1)");
-  sub->add_option("--duration", args->duration_s, "stop after this much simulated time (s); 0 = SIGTERM");
+  sub->add_option("--duration", args->duration_s,
+                  "stop after this much simulated time (s); 0 = SIGTERM");
   return {sub, [args] { return run_serve(*args); }};
 }
 

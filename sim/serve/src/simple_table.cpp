@@ -11,9 +11,9 @@ namespace mb = proto::mb;
 
 namespace {
 constexpr double kStepS = 1e-3;
-constexpr double kRestRate = 1e-4 * kDeg;           // "moving" threshold (rad/s)
-constexpr double kInPosition = 0.36 * kArcsec;      // (rad)
-constexpr double kAtRate = 1e-3 * kDeg;             // (rad/s)
+constexpr double kRestRate = 1e-4 * kDeg;       // "moving" threshold (rad/s)
+constexpr double kInPosition = 0.36 * kArcsec;  // (rad)
+constexpr double kAtRate = 1e-3 * kDeg;         // (rad/s)
 }  // namespace
 
 SimpleTable::SimpleTable() {

@@ -55,10 +55,10 @@ class SocketcandServer final : public drivers::CanTransport {
   }
 
   void send(std::span<const CanFrame> frames) override {
-    const uint64_t t_us = static_cast<uint64_t>(
-        std::chrono::duration_cast<std::chrono::microseconds>(
-            std::chrono::system_clock::now().time_since_epoch())
-            .count());
+    const uint64_t t_us =
+        static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                  std::chrono::system_clock::now().time_since_epoch())
+                                  .count());
     std::string out;
     out.reserve(frames.size() * 48);
     char buf[scd::kMaxMessage];
@@ -106,9 +106,7 @@ class SocketcandServer final : public drivers::CanTransport {
     std::string buf;
   };
 
-  void reply(Client& c, const char* msg) {
-    ::send(c.fd, msg, std::strlen(msg), MSG_NOSIGNAL);
-  }
+  void reply(Client& c, const char* msg) { ::send(c.fd, msg, std::strlen(msg), MSG_NOSIGNAL); }
 
   void handle(Client& c, std::string_view msg) {
     CanFrame f;

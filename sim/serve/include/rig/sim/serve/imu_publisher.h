@@ -13,22 +13,22 @@ namespace rig::sim::serve {
 
 /// One IMU sample in SI (what an IMU producer hands the publisher).
 struct ImuIncrement {
-  double t_s = 0;                 ///< end of the interval, IMU time (s)
+  double t_s = 0;                      ///< end of the interval, IMU time (s)
   std::array<double, 3> dtheta_rad{};  ///< body angle increment (rad)
   std::array<double, 3> dv_mps{};      ///< body velocity increment (m/s)
-  uint8_t status = 0;             ///< proto::imu::StatusBit set
+  uint8_t status = 0;                  ///< proto::imu::StatusBit set
 };
 
 /// Produces the sample ending at t_s (s). Called from the publisher thread.
 using ImuProducer = std::function<ImuIncrement(double t_s)>;
 
 struct PublisherOptions {
-  double rate_hz = 200.0;     ///< IMU sample rate (Hz)
-  double time_scale = 1.0;    ///< simulated s per wall s; 0 = as fast as possible
+  double rate_hz = 200.0;   ///< IMU sample rate (Hz)
+  double time_scale = 1.0;  ///< simulated s per wall s; 0 = as fast as possible
   uint32_t base_id = 0x100;
   double temperature_c = 25.0;
-  double t0_s = 0.0;          ///< simulated time of the first interval's start (s)
-  uint64_t max_samples = 0;   ///< stop after this many (0 = until stop())
+  double t0_s = 0.0;         ///< simulated time of the first interval's start (s)
+  uint64_t max_samples = 0;  ///< stop after this many (0 = until stop())
 };
 
 class ImuPublisher {

@@ -69,10 +69,10 @@ class SimpleTable final : public TableBackend {
  private:
   struct Ax {
     uint16_t mode = 0;
-    double angle = 0, rate = 0;      // rad, rad/s
-    double target = 0, speed = 0;    // position mode target (rad), speed (rad/s)
-    double rate_cmd = 0;             // rate mode (rad/s)
-    double max_rate, max_accel;      // rad/s, rad/s^2
+    double angle = 0, rate = 0;    // rad, rad/s
+    double target = 0, speed = 0;  // position mode target (rad), speed (rad/s)
+    double rate_cmd = 0;           // rate mode (rad/s)
+    double max_rate, max_accel;    // rad/s, rad/s^2
     uint16_t fault = 0;
   };
   Refusal permitted(int axis) const;
