@@ -23,16 +23,15 @@ class SocketCan final : public CanTransport {
     fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
     if (fd_ < 0) {
       const int e = errno;
-      throw DriverError(what_ + ": cannot open a CAN socket: " + net::errno_text(e) +
-                        (e == EAFNOSUPPORT ? " (this kernel has no CAN support: load can, can-raw)"
-                                           : ""));
+      throw DriverError(
+          what_ + ": cannot open a CAN socket: " + net::errno_text(e) +
+          (e == EAFNOSUPPORT ? " (this kernel has no CAN support: load can, can-raw)" : ""));
     }
     const unsigned idx = if_nametoindex(spec.iface.c_str());
     if (idx == 0) {
       ::close(fd_);
-      throw DriverError(what_ + ": no network interface \"" + spec.iface +
-                        "\" (ip link add dev " + spec.iface + " type vcan; ip link set up " +
-                        spec.iface + ")");
+      throw DriverError(what_ + ": no network interface \"" + spec.iface + "\" (ip link add dev " +
+                        spec.iface + " type vcan; ip link set up " + spec.iface + ")");
     }
     sockaddr_can addr{};
     addr.can_family = AF_CAN;

@@ -63,13 +63,18 @@ class LibgpiodLines final : public GpioLines {
 
 std::unique_ptr<GpioLines> open_gpio(const GpioSpec& spec) {
   switch (spec.kind) {
-    case GpioSpec::Kind::none: return std::make_unique<NoGpio>();
-    case GpioSpec::Kind::emulated: return std::make_unique<EmulatedGpio>();
-    case GpioSpec::Kind::chip: return std::make_unique<LibgpiodLines>(spec);
+    case GpioSpec::Kind::none:
+      return std::make_unique<NoGpio>();
+    case GpioSpec::Kind::emulated:
+      return std::make_unique<EmulatedGpio>();
+    case GpioSpec::Kind::chip:
+      return std::make_unique<LibgpiodLines>(spec);
   }
   return std::make_unique<NoGpio>();
 }
 
-std::unique_ptr<GpioLines> open_gpio(std::string_view spec) { return open_gpio(parse_gpio_spec(spec)); }
+std::unique_ptr<GpioLines> open_gpio(std::string_view spec) {
+  return open_gpio(parse_gpio_spec(spec));
+}
 
 }  // namespace rig::drivers

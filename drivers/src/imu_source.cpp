@@ -10,8 +10,9 @@ size_t CanImuSource::read(std::span<ImuReading> out, std::chrono::milliseconds t
   bool waited = false;
   while (n < out.size()) {
     if (frames_pos_ == frames_len_) {
-      if (waited && n > 0) break;
-      frames_len_ = transport_->receive(frames_, n > 0 ? std::chrono::milliseconds(0) : timeout);
+      // Block only while nothing is in hand; then take what is queued.
+      const bool block = n == 0 && !waited;
+      frames_len_ = transport_->receive(frames_, block ? timeout : std::chrono::milliseconds(0));
       frames_pos_ = 0;
       waited = true;
       if (frames_len_ == 0) break;
@@ -35,9 +36,9 @@ size_t CanImuSource::read(std::span<ImuReading> out, std::chrono::milliseconds t
 
 void CanImuSource::publish_counters() {
   const auto& c = decoder_.counters();
-  const uint64_t v[kNumCounters] = {c.frames,     c.samples,   c.lost,      c.duplicates,
-                                    c.reordered,  c.bad_checksum, c.incomplete, c.malformed,
-                                    c.foreign,    c.health,    c.status_flagged, c.resyncs};
+  const uint64_t v[kNumCounters] = {c.frames,    c.samples,      c.lost,           c.duplicates,
+                                    c.reordered, c.bad_checksum, c.incomplete,     c.malformed,
+                                    c.foreign,   c.health,       c.status_flagged, c.resyncs};
   for (int i = 0; i < kNumCounters; ++i) counters_[i].store(v[i], std::memory_order_relaxed);
   temperature_c_.store(decoder_.temperature_c(), std::memory_order_relaxed);
 }
@@ -47,8 +48,8 @@ proto::imu::StreamCounters CanImuSource::counters() const {
   for (int i = 0; i < kNumCounters; ++i) v[i] = counters_[i].load(std::memory_order_relaxed);
   proto::imu::StreamCounters c;
   c.frames = v[0], c.samples = v[1], c.lost = v[2], c.duplicates = v[3], c.reordered = v[4],
-  c.bad_checksum = v[5], c.incomplete = v[6], c.malformed = v[7], c.foreign = v[8],
-  c.health = v[9], c.status_flagged = v[10], c.resyncs = v[11];
+  c.bad_checksum = v[5], c.incomplete = v[6], c.malformed = v[7], c.foreign = v[8], c.health = v[9],
+  c.status_flagged = v[10], c.resyncs = v[11];
   return c;
 }
 

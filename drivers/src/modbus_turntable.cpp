@@ -25,14 +25,19 @@ using proto::put_i64;
 
 std::string_view axis_name(Axis a) {
   switch (a) {
-    case Axis::outer: return "outer";
-    case Axis::middle: return "middle";
-    case Axis::inner: return "inner";
+    case Axis::outer:
+      return "outer";
+    case Axis::middle:
+      return "middle";
+    case Axis::inner:
+      return "inner";
   }
   return "?";
 }
 
-std::string AxisState::fault_text() const { return mb::fault_code_name(fault_code); }
+std::string AxisState::fault_text() const {
+  return mb::fault_code_name(fault_code);
+}
 
 namespace {
 
@@ -45,11 +50,14 @@ struct LinkError : DriverError {
   using DriverError::DriverError;
 };
 
-bool is_exception(int err) { return err > MODBUS_ENOBASE && err <= EMBXGTAR; }
+bool is_exception(int err) {
+  return err > MODBUS_ENOBASE && err <= EMBXGTAR;
+}
 
 std::string exception_text(int err) {
   std::string s = std::string("slave exception: ") + modbus_strerror(err);
-  if (err == EMBXSFAIL) s += " (motion refused: e-stop, interlock open, watchdog lapsed or axis fault)";
+  if (err == EMBXSFAIL)
+    s += " (motion refused: e-stop, interlock open, watchdog lapsed or axis fault)";
   if (err == EMBXILADD) s += " (address outside the register map or read-only)";
   if (err == EMBXILVAL) s += " (value out of range)";
   return s;
@@ -138,7 +146,8 @@ struct ModbusTurntable::Impl {
       const auto& r = std::get<ModbusRtuSpec>(spec);
       ctx = modbus_new_rtu(r.device.c_str(), r.baud, r.parity, r.data_bits, r.stop_bits);
     }
-    if (!ctx) throw LinkError(what + ": cannot create the Modbus context: " + modbus_strerror(errno));
+    if (!ctx)
+      throw LinkError(what + ": cannot create the Modbus context: " + modbus_strerror(errno));
     modbus_set_slave(ctx, opt.slave_id);
     const auto us = std::chrono::duration_cast<std::chrono::microseconds>(opt.response_timeout);
     modbus_set_response_timeout(ctx, static_cast<uint32_t>(us.count() / 1000000),
@@ -167,7 +176,8 @@ struct ModbusTurntable::Impl {
                           " but the table's probe reads 0x" + hex(probe) +
                           " (set the other word order)");
       char buf[64];
-      std::snprintf(buf, sizeof buf, "vendor 0x%04X model %u protocol %u.%u", id[0], id[1], id[2], id[3]);
+      std::snprintf(buf, sizeof buf, "vendor 0x%04X model %u protocol %u.%u", id[0], id[1], id[2],
+                    id[3]);
       write1(mb::kRegWatchdogTimeoutMs, static_cast<uint16_t>(opt.watchdog_timeout.count()),
              "set watchdog timeout");
       std::lock_guard lk(m);
@@ -197,8 +207,9 @@ struct ModbusTurntable::Impl {
     read(mb::kRegEstop, static_cast<int>(std::size(g)), g, "read global status");
     std::array<uint16_t, mb::kAxReadEnd - mb::kAxActualPos> ax[kNumAxes];
     for (int i = 0; i < kNumAxes; ++i)
-      read(static_cast<uint16_t>(mb::axis_base(i) + mb::kAxActualPos), static_cast<int>(ax[i].size()),
-           ax[i].data(), "read " + std::string(axis_name(static_cast<Axis>(i))) + " axis");
+      read(static_cast<uint16_t>(mb::axis_base(i) + mb::kAxActualPos),
+           static_cast<int>(ax[i].size()), ax[i].data(),
+           "read " + std::string(axis_name(static_cast<Axis>(i))) + " axis");
     if (opt.watchdog_timeout.count() > 0)
       write1(mb::kRegWatchdogRefresh, ++refresh_counter, "refresh watchdog");
     TurntableState s;
@@ -212,7 +223,8 @@ struct ModbusTurntable::Impl {
     s.estop = G(mb::kRegEstop) != 0;
     s.interlock_closed = G(mb::kRegInterlock) != 0;
     s.watchdog_lapsed = G(mb::kRegWatchdogLapsed) != 0;
-    s.table_time_s = static_cast<double>(get_u64(&g[mb::kRegTableTimeUs - mb::kRegEstop], o)) * 1e-6;
+    s.table_time_s =
+        static_cast<double>(get_u64(&g[mb::kRegTableTimeUs - mb::kRegEstop], o)) * 1e-6;
     for (int i = 0; i < kNumAxes; ++i) {
       const uint16_t* r = ax[i].data();
       auto R = [&](uint16_t off) { return r + (off - mb::kAxActualPos); };
@@ -371,76 +383,96 @@ void ModbusTurntable::connect() {
   }
   std::lock_guard lk(I.m);
   I.started = false;
-  throw DriverError(last + " (gave up after " + std::to_string(std::max(1, I.opt.connect_attempts)) +
-                    " attempts)");
+  throw DriverError(last + " (gave up after " +
+                    std::to_string(std::max(1, I.opt.connect_attempts)) + " attempts)");
 }
 
 std::string ModbusTurntable::identification() const {
   std::lock_guard lk(impl_->m);
   return impl_->ident;
 }
-std::string ModbusTurntable::describe() const { return impl_->what; }
+std::string ModbusTurntable::describe() const {
+  return impl_->what;
+}
 
 namespace {
-std::string step_name(const char* verb, Axis a) { return std::string(verb) + " " + std::string(axis_name(a)); }
+std::string step_name(const char* verb, Axis a) {
+  return std::string(verb) + " " + std::string(axis_name(a));
+}
 }  // namespace
 
-void ModbusTurntable::command_position(Axis a, double angle_rad, double speed_rad_s, Completion done) {
+void ModbusTurntable::command_position(Axis a, double angle_rad, double speed_rad_s,
+                                       Completion done) {
   auto* I = impl_.get();
   const uint16_t base = mb::axis_base(static_cast<int>(a));
   const std::string step = step_name("move", a);
-  I->submit(step, [=] {
-    uint16_t r[6];
-    put_i64(r, mb::angle_counts_from_rad(angle_rad), I->opt.word_order);
-    put_f32(r + 4, static_cast<float>(std::fabs(speed_rad_s) / kDeg), I->opt.word_order);
-    I->write(static_cast<uint16_t>(base + mb::kAxTargetPos), 6, r, step + ": write targets");
-    I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModePosition, step + ": set mode");
-  }, std::move(done));
+  I->submit(
+      step,
+      [=] {
+        uint16_t r[6];
+        put_i64(r, mb::angle_counts_from_rad(angle_rad), I->opt.word_order);
+        put_f32(r + 4, static_cast<float>(std::fabs(speed_rad_s) / kDeg), I->opt.word_order);
+        I->write(static_cast<uint16_t>(base + mb::kAxTargetPos), 6, r, step + ": write targets");
+        I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModePosition,
+                  step + ": set mode");
+      },
+      std::move(done));
 }
 
 void ModbusTurntable::command_rate(Axis a, double rate_rad_s, Completion done) {
   auto* I = impl_.get();
   const uint16_t base = mb::axis_base(static_cast<int>(a));
   const std::string step = step_name("rate", a);
-  I->submit(step, [=] {
-    uint16_t r[2];
-    put_f32(r, static_cast<float>(rate_rad_s / kDeg), I->opt.word_order);
-    I->write(static_cast<uint16_t>(base + mb::kAxTargetRate), 2, r, step + ": write target rate");
-    I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModeRate, step + ": set mode");
-  }, std::move(done));
+  I->submit(
+      step,
+      [=] {
+        uint16_t r[2];
+        put_f32(r, static_cast<float>(rate_rad_s / kDeg), I->opt.word_order);
+        I->write(static_cast<uint16_t>(base + mb::kAxTargetRate), 2, r,
+                 step + ": write target rate");
+        I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModeRate, step + ": set mode");
+      },
+      std::move(done));
 }
 
 void ModbusTurntable::command_off(Axis a, Completion done) {
   auto* I = impl_.get();
   const uint16_t base = mb::axis_base(static_cast<int>(a));
   const std::string step = step_name("off", a);
-  I->submit(step, [=] { I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModeOff, step); },
-            std::move(done));
+  I->submit(
+      step, [=] { I->write1(static_cast<uint16_t>(base + mb::kAxMode), mb::kModeOff, step); },
+      std::move(done));
 }
 
-void ModbusTurntable::set_limits(Axis a, double max_rate_rad_s, double max_accel_rad_s2, Completion done) {
+void ModbusTurntable::set_limits(Axis a, double max_rate_rad_s, double max_accel_rad_s2,
+                                 Completion done) {
   auto* I = impl_.get();
   const uint16_t base = mb::axis_base(static_cast<int>(a));
   const std::string step = step_name("set limits", a);
-  I->submit(step, [=] {
-    uint16_t r[4];
-    put_f32(r, static_cast<float>(max_rate_rad_s / kDeg), I->opt.word_order);
-    put_f32(r + 2, static_cast<float>(max_accel_rad_s2 / kDeg), I->opt.word_order);
-    I->write(static_cast<uint16_t>(base + mb::kAxMaxRate), 4, r, step);
-  }, std::move(done));
+  I->submit(
+      step,
+      [=] {
+        uint16_t r[4];
+        put_f32(r, static_cast<float>(max_rate_rad_s / kDeg), I->opt.word_order);
+        put_f32(r + 2, static_cast<float>(max_accel_rad_s2 / kDeg), I->opt.word_order);
+        I->write(static_cast<uint16_t>(base + mb::kAxMaxRate), 4, r, step);
+      },
+      std::move(done));
 }
 
 void ModbusTurntable::stop_all(Completion done) {
   auto* I = impl_.get();
-  I->submit("stop all", [=] { I->write1(mb::kRegGlobalCommand, mb::kCmdStopAll, "stop all"); },
-            std::move(done), true);
+  I->submit(
+      "stop all", [=] { I->write1(mb::kRegGlobalCommand, mb::kCmdStopAll, "stop all"); },
+      std::move(done), true);
 }
 
 void ModbusTurntable::clear_faults(Completion done) {
   auto* I = impl_.get();
-  I->submit("clear faults",
-            [=] { I->write1(mb::kRegGlobalCommand, mb::kCmdClearFaults, "clear faults"); },
-            std::move(done));
+  I->submit(
+      "clear faults",
+      [=] { I->write1(mb::kRegGlobalCommand, mb::kCmdClearFaults, "clear faults"); },
+      std::move(done));
 }
 
 TurntableState ModbusTurntable::state() const {

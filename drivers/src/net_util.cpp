@@ -15,7 +15,9 @@
 
 namespace rig::drivers::net {
 
-std::string errno_text(int err) { return std::strerror(err); }
+std::string errno_text(int err) {
+  return std::strerror(err);
+}
 
 int tcp_connect(const std::string& host, int port, std::chrono::milliseconds timeout,
                 const std::string& what) {

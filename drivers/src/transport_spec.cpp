@@ -49,7 +49,8 @@ constexpr std::string_view kTcpForm = "modbus-tcp:HOST:PORT (e.g. modbus-tcp:127
 constexpr std::string_view kRtuForm =
     "modbus-rtu:DEVICE:BAUD:8N1 (e.g. modbus-rtu:/dev/ttyUSB0:115200:8N1)";
 constexpr std::string_view kCanForm =
-    "socketcan:IFACE, socketcand:HOST:PORT:BUS or virtual:NAME (e.g. socketcand:127.0.0.1:29536:can0)";
+    "socketcan:IFACE, socketcand:HOST:PORT:BUS or virtual:NAME (e.g. "
+    "socketcand:127.0.0.1:29536:can0)";
 constexpr std::string_view kGpioForm =
     "none, emulated, or gpiochipN:estop=LINE,interlock=LINE,ready=LINE (e.g. "
     "gpiochip0:estop=17,interlock=18,ready=20; \"!17\" for active low)";
@@ -152,8 +153,10 @@ GpioSpec parse_gpio_spec(std::string_view s) {
     }
     long off = 0;
     if (!parse_int(val, off) || off < 0 || off > 1023)
-      fail(what, s, "line \"" + std::string(val) + "\" of " + std::string(name) +
-                        " is not a number in 0..1023", kGpioForm);
+      fail(what, s,
+           "line \"" + std::string(val) + "\" of " + std::string(name) +
+               " is not a number in 0..1023",
+           kGpioForm);
     l.offset = static_cast<int>(off);
     GpioLineSpec* dst = name == "estop"       ? &g.estop
                         : name == "interlock" ? &g.interlock
@@ -185,9 +188,12 @@ std::string to_string(const CanSpec& s) {
 
 std::string to_string(const GpioSpec& g) {
   switch (g.kind) {
-    case GpioSpec::Kind::none: return "none";
-    case GpioSpec::Kind::emulated: return "emulated";
-    case GpioSpec::Kind::chip: break;
+    case GpioSpec::Kind::none:
+      return "none";
+    case GpioSpec::Kind::emulated:
+      return "emulated";
+    case GpioSpec::Kind::chip:
+      break;
   }
   std::string out = g.chip + ":";
   bool first = true;

@@ -37,9 +37,8 @@ static void BM_ImuStreamDecode(benchmark::State& state) {
     benchmark::DoNotOptimize(sink);
   }
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
-  state.counters["frames_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations() * frames.size()),
-                         benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ImuStreamDecode);
 

@@ -48,7 +48,8 @@ TEST(ImuCan, ResolutionMeetsNavigationGradeAt2kHz) {
 
 TEST(ImuCan, ExtremeValuesRoundTrip) {
   // GIVEN samples at the limits of every field
-  const int32_t kMin = std::numeric_limits<int32_t>::min(), kMax = std::numeric_limits<int32_t>::max();
+  const int32_t kMin = std::numeric_limits<int32_t>::min(),
+                kMax = std::numeric_limits<int32_t>::max();
   WireSample s;
   s.dtheta = {kMin, kMax, 0};
   s.dv = {kMax, -1, kMin};

@@ -24,9 +24,16 @@ TEST(WordCodec, Float123456IsTheDocumentedBitPatternInBothOrders) {
 }
 
 TEST(WordCodec, FloatsRoundTripBitExactIncludingSpecials) {
-  const float values[] = {0.0f, -0.0f, 1.0f, -1.5f, 1e-45f, 3.4028235e38f,
+  const float values[] = {0.0f,
+                          -0.0f,
+                          1.0f,
+                          -1.5f,
+                          1e-45f,
+                          3.4028235e38f,
                           std::numeric_limits<float>::infinity(),
-                          std::numeric_limits<float>::denorm_min(), 0.1f, -123456.789f};
+                          std::numeric_limits<float>::denorm_min(),
+                          0.1f,
+                          -123456.789f};
   for (auto o : {WordOrder::high_first, WordOrder::low_first}) {
     for (float v : values) {
       uint16_t r[2];
@@ -42,7 +49,8 @@ TEST(WordCodec, FloatsRoundTripBitExactIncludingSpecials) {
 TEST(WordCodec, SignedAndSixtyFourBitRoundTrip) {
   for (auto o : {WordOrder::high_first, WordOrder::low_first}) {
     uint16_t r[4];
-    for (int32_t v : {0, 1, -1, std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()}) {
+    for (int32_t v :
+         {0, 1, -1, std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()}) {
       put_i32(r, v, o);
       EXPECT_EQ(get_i32(r, o), v);
     }

@@ -19,7 +19,7 @@ namespace rig::drivers {
 
 /// One IMU sample as delivered.
 struct ImuReading {
-  ImuSample sample;   ///< t_s: IMU time (s); dtheta_b (rad), dv_b (m/s), body frame
+  ImuSample sample;      ///< t_s: IMU time (s); dtheta_b (rad), dv_b (m/s), body frame
   uint16_t counter = 0;  ///< wire sample counter
   uint8_t status = 0;    ///< proto::imu::StatusBit set
   std::chrono::steady_clock::time_point rx_time{};  ///< host time the closing frame was read

@@ -22,7 +22,7 @@ struct ModbusRtuSpec {
   std::string device;  ///< serial device, e.g. /dev/ttyUSB0 or a pty
   int baud = 115200;   ///< bit/s
   int data_bits = 8;
-  char parity = 'N';   ///< 'N', 'E' or 'O'
+  char parity = 'N';  ///< 'N', 'E' or 'O'
   int stop_bits = 1;
 };
 using TurntableSpec = std::variant<ModbusTcpSpec, ModbusRtuSpec>;

@@ -30,20 +30,20 @@ struct AxisState {
   double rate_rad_s = 0;          ///< actual rate (rad/s)
   bool in_position = false, moving = false, at_rate = false, homed = false, limit = false,
        fault = false;
-  uint16_t fault_code = 0;        ///< 0 = none; text: fault_text()
+  uint16_t fault_code = 0;  ///< 0 = none; text: fault_text()
   std::string fault_text() const;
 };
 
 struct TurntableState {
   bool connected = false;
   std::array<AxisState, kNumAxes> axis{};
-  bool estop = false;             ///< table reports its e-stop asserted
-  bool interlock_closed = true;   ///< table reports its interlock closed (safe)
+  bool estop = false;            ///< table reports its e-stop asserted
+  bool interlock_closed = true;  ///< table reports its interlock closed (safe)
   bool watchdog_lapsed = false;
-  double table_time_s = 0;        ///< the table's clock at the poll (s)
+  double table_time_s = 0;                            ///< the table's clock at the poll (s)
   std::chrono::steady_clock::time_point polled_at{};  ///< host time of the poll
   uint64_t polls = 0, errors = 0, reconnects = 0;
-  std::string last_error;         ///< most recent link or command error ("" none)
+  std::string last_error;  ///< most recent link or command error ("" none)
 
   const AxisState& operator[](Axis a) const { return axis[static_cast<int>(a)]; }
 };

@@ -42,11 +42,11 @@ inline constexpr double kTemperatureLsbC = 0.01;  ///< degC
 enum StatusBit : uint8_t {
   kGyroFault = 1u << 0,
   kAccelFault = 1u << 1,
-  kGyroSaturated = 1u << 2,   ///< an increment was clipped to the i32 range
+  kGyroSaturated = 1u << 2,  ///< an increment was clipped to the i32 range
   kAccelSaturated = 1u << 3,
-  kTemperatureRange = 1u << 4,///< outside the calibrated temperature range
-  kClockUnsynced = 1u << 5,   ///< IMU clock not disciplined
-  kWarmUp = 1u << 6,          ///< start-up settling; data not for navigation
+  kTemperatureRange = 1u << 4,  ///< outside the calibrated temperature range
+  kClockUnsynced = 1u << 5,     ///< IMU clock not disciplined
+  kWarmUp = 1u << 6,            ///< start-up settling; data not for navigation
 };
 
 /// One sample as it is on the wire (integers, LSBs above).
@@ -60,10 +60,10 @@ struct WireSample {
 
 /// Health frame contents.
 struct WireHealth {
-  uint16_t counter = 0;            ///< counter of the latest sample sent
-  int16_t temperature_cC = 0;      ///< IMU temperature (0.01 degC)
-  uint16_t rate_hz = 0;            ///< nominal sample rate (Hz)
-  uint8_t flags = 0;               ///< StatusBit set, latched since the last health frame
+  uint16_t counter = 0;        ///< counter of the latest sample sent
+  int16_t temperature_cC = 0;  ///< IMU temperature (0.01 degC)
+  uint16_t rate_hz = 0;        ///< nominal sample rate (Hz)
+  uint8_t flags = 0;           ///< StatusBit set, latched since the last health frame
 };
 
 // ---- CRC-8/SMBUS, table driven -------------------------------------------------
@@ -207,10 +207,10 @@ enum class SeqVerdict : uint8_t {
 class Sequencer {
  public:
   struct Counts {
-    uint64_t in_order = 0;    ///< samples accepted
-    uint64_t lost = 0;        ///< counters never seen (a late arrival is moved to `reordered`)
+    uint64_t in_order = 0;  ///< samples accepted
+    uint64_t lost = 0;      ///< counters never seen (a late arrival is moved to `reordered`)
     uint64_t duplicates = 0;
-    uint64_t reordered = 0;   ///< samples that arrived after a newer one (dropped)
+    uint64_t reordered = 0;  ///< samples that arrived after a newer one (dropped)
   };
 
   SeqVerdict push(uint16_t counter) noexcept {
@@ -262,28 +262,28 @@ class Sequencer {
 
 /// A decoded sample in SI, with the IMU's own time unwrapped to 64 bit.
 struct Reading {
-  double t_s = 0;                 ///< end of the interval, IMU time (s)
+  double t_s = 0;                      ///< end of the interval, IMU time (s)
   std::array<double, 3> dtheta_rad{};  ///< body angle increment (rad)
   std::array<double, 3> dv_mps{};      ///< body velocity increment (m/s)
-  uint64_t time_us = 0;           ///< unwrapped IMU clock (us)
-  uint16_t counter = 0;           ///< wire sample counter
-  uint8_t status = 0;             ///< StatusBit set
+  uint64_t time_us = 0;                ///< unwrapped IMU clock (us)
+  uint16_t counter = 0;                ///< wire sample counter
+  uint8_t status = 0;                  ///< StatusBit set
 };
 
 /// Every counter of the IMU stream (all monotonic).
 struct StreamCounters {
-  uint64_t frames = 0;        ///< frames handed to the decoder
-  uint64_t samples = 0;       ///< samples delivered
-  uint64_t lost = 0;          ///< samples never received (counter gaps)
-  uint64_t duplicates = 0;    ///< samples received twice (dropped)
-  uint64_t reordered = 0;     ///< samples received late (dropped)
-  uint64_t bad_checksum = 0;  ///< samples / health frames failing CRC (dropped, never decoded)
-  uint64_t incomplete = 0;    ///< partial samples dropped (a frame missing)
-  uint64_t malformed = 0;     ///< IMU ids with a wrong length or flags
-  uint64_t foreign = 0;       ///< frames with other identifiers
-  uint64_t health = 0;        ///< valid health frames
-  uint64_t status_flagged = 0;///< delivered samples with a non-zero status
-  uint64_t resyncs = 0;       ///< counter restarts
+  uint64_t frames = 0;          ///< frames handed to the decoder
+  uint64_t samples = 0;         ///< samples delivered
+  uint64_t lost = 0;            ///< samples never received (counter gaps)
+  uint64_t duplicates = 0;      ///< samples received twice (dropped)
+  uint64_t reordered = 0;       ///< samples received late (dropped)
+  uint64_t bad_checksum = 0;    ///< samples / health frames failing CRC (dropped, never decoded)
+  uint64_t incomplete = 0;      ///< partial samples dropped (a frame missing)
+  uint64_t malformed = 0;       ///< IMU ids with a wrong length or flags
+  uint64_t foreign = 0;         ///< frames with other identifiers
+  uint64_t health = 0;          ///< valid health frames
+  uint64_t status_flagged = 0;  ///< delivered samples with a non-zero status
+  uint64_t resyncs = 0;         ///< counter restarts
 };
 
 /// Frames in, SI samples out: assembler + sequencer + clock unwrap.
@@ -296,17 +296,27 @@ class StreamDecoder {
     ++c_.frames;
     const FrameEvent ev = asm_.push(f);
     switch (ev) {
-      case FrameEvent::sample: break;
+      case FrameEvent::sample:
+        break;
       case FrameEvent::health:
         ++c_.health;
         temperature_c_ = asm_.health().temperature_cC * kTemperatureLsbC;
         rate_hz_ = asm_.health().rate_hz;
         return ev;
-      case FrameEvent::bad_checksum: ++c_.bad_checksum; return ev;
-      case FrameEvent::incomplete: ++c_.incomplete; return ev;
-      case FrameEvent::malformed: ++c_.malformed; return ev;
-      case FrameEvent::foreign: ++c_.foreign; return ev;
-      case FrameEvent::none: return ev;
+      case FrameEvent::bad_checksum:
+        ++c_.bad_checksum;
+        return ev;
+      case FrameEvent::incomplete:
+        ++c_.incomplete;
+        return ev;
+      case FrameEvent::malformed:
+        ++c_.malformed;
+        return ev;
+      case FrameEvent::foreign:
+        ++c_.foreign;
+        return ev;
+      case FrameEvent::none:
+        return ev;
     }
     const WireSample& w = asm_.sample();
     const SeqVerdict v = seq_.push(w.counter);
@@ -333,8 +343,10 @@ class StreamDecoder {
   }
 
   const StreamCounters& counters() const { return c_; }
-  double temperature_c() const { return temperature_c_; }  ///< last health frame (degC), NaN if none
-  uint16_t rate_hz() const { return rate_hz_; }             ///< last health frame (Hz), 0 if none
+  double temperature_c() const {
+    return temperature_c_;
+  }                                              ///< last health frame (degC), NaN if none
+  uint16_t rate_hz() const { return rate_hz_; }  ///< last health frame (Hz), 0 if none
 
  private:
   void sync_seq_counts() {

@@ -11,13 +11,14 @@
 namespace rig::proto::mb {
 
 // ---- identification (read-only) ---------------------------------------------
-inline constexpr uint16_t kRegVendor = 0;           ///< 0x5247 ("RG")
-inline constexpr uint16_t kRegModel = 1;            ///< 1 = rig emulator, others vendor's
-inline constexpr uint16_t kRegProtoMajor = 2;       ///< 1
-inline constexpr uint16_t kRegProtoMinor = 3;       ///< 0
-inline constexpr uint16_t kRegAxisCount = 4;        ///< 3
-inline constexpr uint16_t kRegAngleBits = 5;        ///< log2(angle counts per revolution) = 32
-inline constexpr uint16_t kRegWordOrderProbe = 6;   ///< 2 regs: u32 kWordOrderProbe in the slave's order
+inline constexpr uint16_t kRegVendor = 0;      ///< 0x5247 ("RG")
+inline constexpr uint16_t kRegModel = 1;       ///< 1 = rig emulator, others vendor's
+inline constexpr uint16_t kRegProtoMajor = 2;  ///< 1
+inline constexpr uint16_t kRegProtoMinor = 3;  ///< 0
+inline constexpr uint16_t kRegAxisCount = 4;   ///< 3
+inline constexpr uint16_t kRegAngleBits = 5;   ///< log2(angle counts per revolution) = 32
+inline constexpr uint16_t kRegWordOrderProbe =
+    6;  ///< 2 regs: u32 kWordOrderProbe in the slave's order
 
 inline constexpr uint16_t kVendorRig = 0x5247;
 inline constexpr uint16_t kModelEmulator = 1;
@@ -26,8 +27,8 @@ inline constexpr uint16_t kProtoMinor = 0;
 inline constexpr uint32_t kWordOrderProbe = 0x01020304u;
 
 // ---- global block -----------------------------------------------------------
-inline constexpr uint16_t kRegEstop = 16;              ///< RO: 1 = e-stop asserted
-inline constexpr uint16_t kRegInterlock = 17;          ///< RO: 1 = interlock closed (safe), 0 = open
+inline constexpr uint16_t kRegEstop = 16;      ///< RO: 1 = e-stop asserted
+inline constexpr uint16_t kRegInterlock = 17;  ///< RO: 1 = interlock closed (safe), 0 = open
 inline constexpr uint16_t kRegWatchdogTimeoutMs = 18;  ///< RW: communication watchdog (ms), 0 = off
 inline constexpr uint16_t kRegWatchdogRefresh = 19;    ///< RW: any write refreshes the watchdog
 inline constexpr uint16_t kRegWatchdogLapsed = 20;     ///< RO: 1 = lapsed (latched; axes stopped)
@@ -38,14 +39,14 @@ inline constexpr uint16_t kGlobalEnd = 28;             ///< one past the last gl
 
 enum GlobalCommand : uint16_t {
   kCmdNone = 0,
-  kCmdStopAll = 1,     ///< every axis decelerates to rest, mode off
-  kCmdClearFaults = 2, ///< clears axis faults and a lapsed watchdog
+  kCmdStopAll = 1,      ///< every axis decelerates to rest, mode off
+  kCmdClearFaults = 2,  ///< clears axis faults and a lapsed watchdog
 };
 enum GlobalStatusBit : uint16_t {
-  kGlobEstop = 1u << 0,          ///< e-stop asserted
-  kGlobInterlockOpen = 1u << 1,  ///< door interlock open
-  kGlobWatchdogLapsed = 1u << 2, ///< communication watchdog lapsed
-  kGlobAnyFault = 1u << 3,       ///< some axis has its fault bit
+  kGlobEstop = 1u << 0,           ///< e-stop asserted
+  kGlobInterlockOpen = 1u << 1,   ///< door interlock open
+  kGlobWatchdogLapsed = 1u << 2,  ///< communication watchdog lapsed
+  kGlobAnyFault = 1u << 3,        ///< some axis has its fault bit
 };
 
 // ---- per-axis blocks: base 100 (outer), 200 (middle), 300 (inner) -----------
@@ -56,19 +57,19 @@ inline constexpr uint16_t axis_base(int axis) {
   return static_cast<uint16_t>(kAxisBase + kAxisStride * axis);
 }
 
-inline constexpr uint16_t kAxMode = 0;          ///< RW: AxisModeCode; a write applies the targets
-inline constexpr uint16_t kAxTargetPos = 2;     ///< RW: 4 regs, i64 angle counts (multi-turn)
-inline constexpr uint16_t kAxTargetRate = 6;    ///< RW: 2 regs, f32 deg/s (rate mode: signed rate;
-                                                ///<     position mode: move speed, magnitude)
-inline constexpr uint16_t kAxMaxRate = 8;       ///< RW: 2 regs, f32 deg/s
-inline constexpr uint16_t kAxMaxAccel = 10;     ///< RW: 2 regs, f32 deg/s^2
-inline constexpr uint16_t kAxCommandEnd = 12;   ///< one past the writable block
-inline constexpr uint16_t kAxActualPos = 20;    ///< RO: 4 regs, i64 angle counts (multi-turn)
-inline constexpr uint16_t kAxActualRate = 24;   ///< RO: 2 regs, f32 deg/s
-inline constexpr uint16_t kAxStatus = 26;       ///< RO: AxisStatusBit set
-inline constexpr uint16_t kAxFaultCode = 27;    ///< RO: AxisFaultCode
-inline constexpr uint16_t kAxActualMode = 28;   ///< RO: AxisModeCode in force
-inline constexpr uint16_t kAxReadEnd = 29;      ///< one past the last readable register
+inline constexpr uint16_t kAxMode = 0;         ///< RW: AxisModeCode; a write applies the targets
+inline constexpr uint16_t kAxTargetPos = 2;    ///< RW: 4 regs, i64 angle counts (multi-turn)
+inline constexpr uint16_t kAxTargetRate = 6;   ///< RW: 2 regs, f32 deg/s (rate mode: signed rate;
+                                               ///<     position mode: move speed, magnitude)
+inline constexpr uint16_t kAxMaxRate = 8;      ///< RW: 2 regs, f32 deg/s
+inline constexpr uint16_t kAxMaxAccel = 10;    ///< RW: 2 regs, f32 deg/s^2
+inline constexpr uint16_t kAxCommandEnd = 12;  ///< one past the writable block
+inline constexpr uint16_t kAxActualPos = 20;   ///< RO: 4 regs, i64 angle counts (multi-turn)
+inline constexpr uint16_t kAxActualRate = 24;  ///< RO: 2 regs, f32 deg/s
+inline constexpr uint16_t kAxStatus = 26;      ///< RO: AxisStatusBit set
+inline constexpr uint16_t kAxFaultCode = 27;   ///< RO: AxisFaultCode
+inline constexpr uint16_t kAxActualMode = 28;  ///< RO: AxisModeCode in force
+inline constexpr uint16_t kAxReadEnd = 29;     ///< one past the last readable register
 
 enum AxisModeCode : uint16_t { kModeOff = 0, kModePosition = 1, kModeRate = 2 };
 
@@ -83,11 +84,11 @@ enum AxisStatusBit : uint16_t {
 
 enum AxisFaultCode : uint16_t {
   kFaultNone = 0,
-  kFaultEstop = 1,          ///< stopped by the e-stop
-  kFaultInterlock = 2,      ///< stopped because the interlock opened
-  kFaultWatchdog = 3,       ///< stopped because the watchdog lapsed
-  kFaultDrive = 4,          ///< drive / amplifier fault
-  kFaultFollowingError = 5, ///< position error too large
+  kFaultEstop = 1,           ///< stopped by the e-stop
+  kFaultInterlock = 2,       ///< stopped because the interlock opened
+  kFaultWatchdog = 3,        ///< stopped because the watchdog lapsed
+  kFaultDrive = 4,           ///< drive / amplifier fault
+  kFaultFollowingError = 5,  ///< position error too large
 };
 
 std::string fault_code_name(uint16_t code);

@@ -118,7 +118,8 @@ inline bool parse_send(std::string_view body, CanFrame& f) {
 /// returns its length. `buf` must hold kMaxMessage bytes.
 inline size_t format_frame(char* buf, const CanFrame& f, uint64_t t_us) {
   static constexpr char kHex[] = "0123456789ABCDEF";
-  int n = std::snprintf(buf, kMaxMessage, f.extended() ? "< frame %08X %llu.%06llu " : "< frame %03X %llu.%06llu ",
+  int n = std::snprintf(buf, kMaxMessage,
+                        f.extended() ? "< frame %08X %llu.%06llu " : "< frame %03X %llu.%06llu ",
                         f.id, static_cast<unsigned long long>(t_us / 1000000),
                         static_cast<unsigned long long>(t_us % 1000000));
   size_t k = static_cast<size_t>(n);
