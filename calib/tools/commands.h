@@ -12,5 +12,8 @@ namespace rig::rigcal {
 using Command = std::function<int()>;
 Command add_solve_command(CLI::App& app);
 Command add_plan_command(CLI::App& app);
+Command add_montecarlo_command(CLI::App& app);
+Command add_compare_command(CLI::App& app);
+Command add_navtest_command(CLI::App& app);
 
 }  // namespace rig::rigcal

@@ -7,8 +7,9 @@ int main(int argc, char** argv) {
   CLI::App app{"rigcal: offline calibration of recorded rig-run/1 runs", "rigcal"};
   app.require_subcommand(1);
   const rig::rigcal::Command commands[] = {
-      rig::rigcal::add_solve_command(app),
-      rig::rigcal::add_plan_command(app),
+      rig::rigcal::add_solve_command(app),      rig::rigcal::add_plan_command(app),
+      rig::rigcal::add_montecarlo_command(app), rig::rigcal::add_compare_command(app),
+      rig::rigcal::add_navtest_command(app),
   };
   return rig::run_tool(app, argc, argv, [&]() -> int {
     for (const auto& c : commands)

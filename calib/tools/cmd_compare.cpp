@@ -1,0 +1,189 @@
+// rigcal compare [--scenario paper|FILE] [--seed 1] [-o DIR]: one emulated
+// run solved by both methods, the paper's Table 2 side by side, the three
+// calibrations written as rig-calibration/1 files (for rigcal navtest) and
+// figures of each dwell's velocity error with its fit, before and after
+// the systematic calibration.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "commands.h"
+#include "figures.h"
+#include "paper_reference.h"
+#include "rig/calib/alignment.h"
+#include "rig/calib/navigator.h"
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+#include "rig/sim/record.h"
+#include "rig/sim/scenario.h"
+#include "study_util.h"
+
+namespace rig::rigcal {
+namespace {
+
+struct CompareArgs {
+  std::string scenario = "paper";
+  std::string output = ".";
+  uint64_t seed = 1;
+  int threads = 0;
+  bool no_figures = false;
+  bool quiet = false;
+};
+
+/// The dwell velocity of one step navigated as the solver does, every
+/// period_s, with its quadratic fit evaluated at the same times.
+struct DwellTrace {
+  std::vector<double> t_s;     ///< from the dwell start (s)
+  std::vector<Vec3> v_n, fit;  ///< (m/s)
+};
+
+DwellTrace trace_dwell(const Run& run, const StepObservation& obs, const StepWindow& w,
+                       const Compensator& comp, double period_s) {
+  const double t_first = first_prev_t(run);
+  auto prev_t = [&](size_t i) { return i == 0 ? t_first : run.imu[i - 1].t_s; };
+  const SampleRange ra = samples_inside(run.imu, t_first, w.align_start_s, w.rotate_start_s);
+  const SampleRange rd = samples_inside(run.imu, t_first, w.rotate_end_s, w.dwell_end_s);
+  NavigatorConfig cfg;
+  cfg.site = run.info.site;
+  Navigator nav(cfg);
+  nav.start(obs.alignment.C_bn);
+  DwellTrace tr;
+  double next = 0.0;
+  for (size_t i = std::min(ra.end, rd.begin); i < rd.end; ++i) {
+    const ImuSample& s = run.imu[i];
+    const double dt = s.t_s - prev_t(i);
+    nav.update(comp.dtheta(s.dtheta_b, dt), comp.dv(s.dv_b, dt), dt);
+    const double t = s.t_s - w.rotate_end_s;
+    if (i + 1 >= rd.begin && t >= next - 1e-9) {
+      tr.t_s.push_back(t);
+      tr.v_n.push_back(nav.v_n());
+      Vec3 f;
+      for (int ax = 0; ax < 3; ++ax) {
+        const AxisFit& a = obs.fit.axis[ax];
+        f[ax] = a.C + a.Y2 * t + 0.5 * a.Y1 * t * t;
+      }
+      tr.fit.push_back(f);
+      next += period_s;
+    }
+  }
+  return tr;
+}
+
+void write_dwell_figure(const std::filesystem::path& png, const Run& run, const Compensator& comp,
+                        const std::string& title) {
+  const std::vector<StepObservation> obs = observe_steps(run, comp, StepOptions{});
+  Figure fig;
+  fig.title = title;
+  fig.columns = 4;
+  fig.width_px = 1800;
+  fig.height_px = 1400;
+  static const char* axis[] = {"E", "N", "U"};
+  for (size_t k = 0; k < obs.size() && k < run.steps.size(); ++k) {
+    const DwellTrace tr = trace_dwell(run, obs[k], run.steps[k], comp, 1.0);
+    Panel p;
+    p.title = "step " + std::to_string(run.steps[k].step);
+    p.xlabel = "time in dwell (s)";
+    p.ylabel = "velocity error (mm/s)";
+    for (int ax = 0; ax < 3; ++ax) {
+      Series v, f;
+      v.title = std::string("v") + axis[ax];
+      v.style = SeriesStyle::points;
+      f.title = k == 0 ? std::string("fit ") + axis[ax] : "";
+      f.style = SeriesStyle::dashed;
+      for (size_t i = 0; i < tr.t_s.size(); ++i) {
+        v.x.push_back(tr.t_s[i]);
+        v.y.push_back(1e3 * tr.v_n[i][ax]);
+        f.x.push_back(tr.t_s[i]);
+        f.y.push_back(1e3 * tr.fit[i][ax]);
+      }
+      p.series.push_back(std::move(v));
+      p.series.push_back(std::move(f));
+    }
+    fig.panels.push_back(std::move(p));
+  }
+  write_figure(png, fig);
+}
+
+int cmd_compare(const CompareArgs& a) {
+  const rig::sim::Scenario s = rig::sim::load_scenario(a.scenario);
+  rig::sim::validate(s, a.scenario);
+  const auto dir = ensure_output_dir(a.output);
+  if (!a.no_figures && !gnuplot_available())
+    throw std::runtime_error(
+        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  rig::sim::MemoryRunSink sink(static_cast<size_t>(rig::sim::expected_imu_samples(s)));
+  rig::sim::simulate(s, a.seed, sink);
+  const Run& run = sink.run;
+  SolveOptions opt;
+  opt.threads = a.threads;
+  const SystematicResult sys = solve_systematic(run, opt);
+  const SeparatedResult sep = solve_separated(run);
+  const ParamVec& truth = s.errors.k;
+  const ParamVec e_sys = sys.estimate.k - truth, e_sep = sep.estimate.k - truth;
+  const bool paper_cols = a.scenario == "paper";
+  const ParamVec p_sys = paper::table2_systematic(), p_sep = paper::table2_separated();
+  std::printf("Table 2, seed %llu: calibration error = estimate - preset (%s)\n",
+              static_cast<unsigned long long>(a.seed), s.name.c_str());
+  std::printf("%-5s %-6s %10s |%11s%11s%8s |%11s%11s\n", "param", "unit", "preset", "systematic",
+              "separated", "better", "paper sys", "paper sep");
+  int sys_better = 0, compared = 0;
+  for (int i = 0; i < kNumParams; ++i) {
+    const bool sm =
+        param_kind(i) == ParamKind::scale_factor || param_kind(i) == ParamKind::misalignment;
+    const bool better = std::abs(e_sys[i]) < std::abs(e_sep[i]);
+    if (sm) {
+      ++compared;
+      sys_better += better ? 1 : 0;
+    }
+    std::printf("%-5s %-6s %s |%s%s%8s |%s%s\n", std::string(kParamNames[i]).c_str(),
+                std::string(param_unit_name(i)).c_str(), col(eng(truth, i), 10, 2).c_str(),
+                col(eng(e_sys, i), 11).c_str(), col(eng(e_sep, i), 11).c_str(),
+                better ? "sys" : "sep", col(paper_cols ? eng(p_sys, i) : NAN, 11).c_str(),
+                col(paper_cols ? eng(p_sep, i) : NAN, 11).c_str());
+  }
+  std::printf("systematic error smaller on %d of %d scale factors and misalignments\n", sys_better,
+              compared);
+  std::printf("systematic: %d iteration(s), %s, s = %.3g m/s^2\n", sys.iterations,
+              sys.converged ? "converged" : "NOT converged", sys.residual_sigma_mps2);
+  std::fflush(stdout);
+  Calibration c;
+  c.has_sigma = true;
+  c.method = "systematic";
+  c.parameters = sys.estimate;
+  c.sigma = sys.sigma;
+  write_calibration(dir / "systematic.json", c);
+  c.method = "separated";
+  c.parameters = sep.estimate;
+  c.sigma = sep.sigma;
+  write_calibration(dir / "separated.json", c);
+  write_calibration(dir / "truth.json", rig::sim::truth_calibration(s));
+  if (!a.no_figures) {
+    write_dwell_figure(dir / "compare_dwells_uncalibrated.png", run, Compensator(),
+                       "Dwell velocity error and its fit C + Y2 t + Y1 t^2/2, uncompensated");
+    write_dwell_figure(dir / "compare_dwells_systematic.png", run, Compensator(sys.estimate),
+                       "Dwell velocity error and its fit, compensated with the systematic "
+                       "calibration");
+  }
+  if (!a.quiet)
+    std::fprintf(stderr, "rigcal: wrote %s/{systematic,separated,truth}.json\n", dir.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+Command add_compare_command(CLI::App& app) {
+  auto a = std::make_shared<CompareArgs>();
+  auto* c = app.add_subcommand(
+      "compare", "one emulated run, systematic vs separated, beside the paper's Table 2");
+  c->add_option("--scenario", a->scenario, "paper or a scenario file (TOML)");
+  c->add_option("--seed", a->seed, "random seed of the emulated run");
+  c->add_option("-o,--output", a->output, "output directory");
+  c->add_option("--threads", a->threads, "solver threads (0: one per core)");
+  c->add_flag("--no-figures", a->no_figures, "skip the PNG figures");
+  c->add_flag("-q,--quiet", a->quiet, "no messages on stderr");
+  return [c, a]() -> int { return *c ? cmd_compare(*a) : -1; };
+}
+
+}  // namespace rig::rigcal

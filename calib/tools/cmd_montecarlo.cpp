@@ -1,0 +1,163 @@
+// rigcal montecarlo [--scenario paper|FILE] [--runs 100] [--jobs N] [--seed S] [-o DIR]:
+// emulate and solve many runs in memory, both methods; error statistics
+// against the truth beside the paper's Table 3; montecarlo.json, a CSV of
+// every run's errors and histogram figures.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "commands.h"
+#include "figures.h"
+#include "paper_reference.h"
+#include "rig/sim/montecarlo.h"
+#include "rig/sim/scenario.h"
+#include "study_util.h"
+
+namespace rig::rigcal {
+namespace {
+
+struct MonteCarloArgs {
+  std::string scenario = "paper";
+  std::string output = ".";
+  int runs = 100;
+  int jobs = 0;
+  uint64_t seed = 1;
+  bool no_figures = false;
+  bool quiet = false;
+};
+
+nlohmann::json stats_json(const rig::sim::ErrorStats& st) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int i = 0; i < kNumParams; ++i)
+    j[std::string(kParamNames[i])] = {
+        {"rms", st.rms[i]}, {"mean", st.mean[i]}, {"sigma", st.sigma[i]}};
+  return j;
+}
+
+void print_table(const rig::sim::MonteCarloResult& r, int runs, bool with_paper) {
+  const ParamVec t3 = paper::table3_rms();
+  std::printf("%d runs, errors = estimate - truth; sigma = mean predicted 1-sigma\n", runs);
+  std::printf("%-5s %-6s |%10s%10s%10s%8s%10s |%10s%10s%10s%8s\n", "", "", "systematic", "", "", "",
+              "paper", "separated", "", "", "");
+  std::printf("%-5s %-6s |%10s%10s%10s%8s%10s |%10s%10s%10s%8s\n", "param", "unit", "mean", "RMS",
+              "sigma", "RMS/sig", "T3 RMS", "mean", "RMS", "sigma", "RMS/sig");
+  for (int i = 0; i < kNumParams; ++i) {
+    const auto& s = r.systematic;
+    const auto& p = r.separated;
+    std::printf("%-5s %-6s |%s%s%s%s%s |%s%s%s%s\n", std::string(kParamNames[i]).c_str(),
+                std::string(param_unit_name(i)).c_str(), col(eng(s.mean, i)).c_str(),
+                col(eng(s.rms, i)).c_str(), col(eng(s.sigma, i)).c_str(),
+                col(s.rms[i] / s.sigma[i], 8, 2).c_str(),
+                col(with_paper ? eng(t3, i) : NAN).c_str(), col(eng(p.mean, i)).c_str(),
+                col(eng(p.rms, i)).c_str(), col(eng(p.sigma, i)).c_str(),
+                col(p.rms[i] / p.sigma[i], 8, 2).c_str());
+  }
+}
+
+void write_csv(const std::filesystem::path& file, const rig::sim::MonteCarloResult& r) {
+  std::ofstream out(file);
+  out.precision(10);
+  out << "run,seed,sys_converged,sys_iterations,sys_residual_sigma_mps2";
+  for (const char* m : {"sys_", "sep_"})
+    for (auto n : kParamNames) out << ',' << m << n;
+  for (auto n : kParamNames) out << ",sys_sigma_" << n;
+  out << '\n';
+  for (const auto& run : r.runs) {
+    out << run.index << ',' << run.seed << ',' << (run.sys_converged ? 1 : 0) << ','
+        << run.sys_iterations << ',' << run.residual_sigma_mps2;
+    for (int i = 0; i < kNumParams; ++i) out << ',' << run.sys_error[i];
+    for (int i = 0; i < kNumParams; ++i) out << ',' << run.sep_error[i];
+    for (int i = 0; i < kNumParams; ++i) out << ',' << run.sys_sigma[i];
+    out << '\n';
+  }
+  if (!out.flush()) throw InputError("cannot write " + file.string());
+}
+
+void write_histograms(const std::filesystem::path& png, const rig::sim::MonteCarloResult& r,
+                      bool separated, const std::string& scenario) {
+  Figure fig;
+  fig.title = std::string(separated ? "Separated" : "Systematic") + " calibration errors over " +
+              std::to_string(r.runs.size()) + " runs (" + scenario +
+              "), with the predicted 1-sigma";
+  fig.columns = 6;
+  fig.width_px = 2000;
+  fig.height_px = 1300;
+  const auto& st = separated ? r.separated : r.systematic;
+  for (int i = 0; i < kNumParams; ++i) {
+    std::vector<double> v;
+    for (const auto& run : r.runs) v.push_back(eng(separated ? run.sep_error : run.sys_error, i));
+    Panel p;
+    p.title = std::string(kParamNames[i]) + ": RMS/sigma " + col(st.rms[i] / st.sigma[i], 0, 2);
+    p.xlabel = "error (" + std::string(param_unit_name(i)) + ")";
+    p.ylabel = "density";
+    p.series = histogram_with_normal(v, eng(st.sigma, i), 15);
+    fig.panels.push_back(std::move(p));
+  }
+  write_figure(png, fig);
+}
+
+int cmd_montecarlo(const MonteCarloArgs& a) {
+  const rig::sim::Scenario s = rig::sim::load_scenario(a.scenario);
+  rig::sim::validate(s, a.scenario);
+  const auto dir = ensure_output_dir(a.output);
+  if (!a.no_figures && !gnuplot_available())
+    throw std::runtime_error(
+        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  ProgressBar bar(!a.quiet, "montecarlo");
+  rig::sim::MonteCarloOptions opt;
+  opt.runs = a.runs;
+  opt.jobs = a.jobs;
+  opt.seed = a.seed;
+  opt.progress = [&bar](int done, int total) { bar.update(done, total); };
+  const rig::sim::MonteCarloResult r = rig::sim::run_monte_carlo(s, opt);
+  print_table(r, a.runs, a.scenario == "paper");
+  int not_converged = 0;
+  for (const auto& run : r.runs) not_converged += run.sys_converged ? 0 : 1;
+  std::printf(
+      "%.1f s wall for %d runs (%.2f s per run per job); %d systematic run(s) not "
+      "converged\n",
+      r.seconds, a.runs,
+      r.seconds * (a.jobs > 0 ? a.jobs : std::thread::hardware_concurrency()) / a.runs,
+      not_converged);
+  std::printf(
+      "noise convention: white noise given as the 1-sigma of the 1-s average (sim/imu_model.h);"
+      "\nthe paper's Table 3 beside ours for reference only (see the report for its reading)\n");
+  nlohmann::json j;
+  j["runs"] = a.runs;
+  j["parameters"] = stats_json(r.systematic);
+  j["separated"] = stats_json(r.separated);
+  {
+    std::ofstream out(dir / "montecarlo.json");
+    out << j.dump(2) << '\n';
+    if (!out.flush()) throw InputError("cannot write " + (dir / "montecarlo.json").string());
+  }
+  write_csv(dir / "montecarlo_runs.csv", r);
+  if (!a.no_figures) {
+    write_histograms(dir / "montecarlo_systematic.png", r, false, s.name);
+    write_histograms(dir / "montecarlo_separated.png", r, true, s.name);
+  }
+  if (!a.quiet) std::fprintf(stderr, "rigcal: wrote %s/montecarlo.json\n", dir.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+Command add_montecarlo_command(CLI::App& app) {
+  auto a = std::make_shared<MonteCarloArgs>();
+  auto* c = app.add_subcommand("montecarlo",
+                               "emulate and solve many runs (both methods); error statistics");
+  c->add_option("--scenario", a->scenario, "paper or a scenario file (TOML)");
+  c->add_option("--runs", a->runs, "number of runs")->check(CLI::Range(2, 100000));
+  c->add_option("--jobs", a->jobs, "parallel runs (0: one per core)")->check(CLI::Range(0, 256));
+  c->add_option("--seed", a->seed, "run i uses seed S + i");
+  c->add_option("-o,--output", a->output, "output directory");
+  c->add_flag("--no-figures", a->no_figures, "skip the PNG figures");
+  c->add_flag("-q,--quiet", a->quiet, "no progress on stderr");
+  return [c, a]() -> int { return *c ? cmd_montecarlo(*a) : -1; };
+}
+
+}  // namespace rig::rigcal

@@ -1,0 +1,65 @@
+// Small helpers shared by the study commands (montecarlo, compare,
+// navtest): output directory, progress bar, engineering-unit columns.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "rig/calib/imu_errors.h"
+#include "rig/calib/run_format.h"
+
+namespace rig::rigcal {
+
+/// Creates `dir` (and parents); InputError when it cannot.
+inline std::filesystem::path ensure_output_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw InputError("-o " + dir + ": cannot create the output directory (" + ec.message() + ")");
+  return dir;
+}
+
+/// "[#####.....]  37/100  12.3 s" on stderr, redrawn in place.
+class ProgressBar {
+ public:
+  explicit ProgressBar(bool enabled, std::string label)
+      : enabled_(enabled), label_(std::move(label)), t0_(std::chrono::steady_clock::now()) {}
+  void update(int done, int total) {
+    if (!enabled_ || total <= 0 || done == last_) return;
+    last_ = done;
+    constexpr int kWidth = 40;
+    const int fill = done * kWidth / total;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    std::string bar(static_cast<size_t>(fill), '#');
+    bar.append(static_cast<size_t>(kWidth - fill), '.');
+    std::fprintf(stderr, "\r%s [%s] %d/%d  %.1f s", label_.c_str(), bar.c_str(), done, total, t);
+    if (done >= total) std::fputc('\n', stderr);
+    std::fflush(stderr);
+  }
+
+ private:
+  bool enabled_;
+  int last_ = -1;
+  std::string label_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+/// Parameter i of SI vector v in its engineering unit.
+inline double eng(const ParamVec& v, int i) {
+  return v[i] / param_unit_si(i);
+}
+
+/// "%10.4f" or "-" for NaN, into a fixed-width column.
+inline std::string col(double x, int width = 10, int prec = 4) {
+  char buf[64];
+  if (std::isnan(x))
+    std::snprintf(buf, sizeof buf, "%*s", width, "-");
+  else
+    std::snprintf(buf, sizeof buf, "%*.*f", width, prec, x);
+  return buf;
+}
+
+}  // namespace rig::rigcal

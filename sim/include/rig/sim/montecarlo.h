@@ -1,0 +1,65 @@
+// Monte-Carlo study of the calibration: emulate a scenario with seeds
+// seed, seed+1, ... in memory, solve each run by the systematic and the
+// separated method, and collect the estimation errors against the
+// scenario's truth. Runs go to `jobs` worker threads; each holds one run at
+// a time, so memory grows with jobs, not with runs.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "rig/calib/imu_errors.h"
+#include "rig/sim/record.h"
+#include "rig/sim/scenario.h"
+
+namespace rig::sim {
+
+struct MonteCarloOptions {
+  int runs = 100;
+  int jobs = 0;            ///< worker threads; 0: one per core
+  uint64_t seed = 1;       ///< run i is emulated with seed + i
+  bool separated = true;   ///< also solve by the separated method
+  int max_iterations = 8;  ///< systematic solver iterations
+  /// Called after each finished run (from a worker, serialised): (done, total).
+  std::function<void(int, int)> progress;
+};
+
+/// One run's outcome; errors are estimate - truth (SI).
+struct MonteCarloRun {
+  int index = 0;
+  uint64_t seed = 0;
+  ParamVec sys_error = ParamVec::Zero(), sys_sigma = ParamVec::Zero();
+  ParamVec sep_error = ParamVec::Zero(), sep_sigma = ParamVec::Zero();
+  int sys_iterations = 0;
+  bool sys_converged = false;
+  double residual_sigma_mps2 = 0;  ///< systematic Y2 residual scatter (m/s^2)
+};
+
+/// Per-parameter statistics over the runs (SI).
+struct ErrorStats {
+  ParamVec mean = ParamVec::Zero();   ///< mean error
+  ParamVec rms = ParamVec::Zero();    ///< root-mean-square error
+  ParamVec sigma = ParamVec::Zero();  ///< mean predicted 1-sigma
+};
+
+struct MonteCarloResult {
+  std::vector<MonteCarloRun> runs;  ///< in index order
+  ErrorStats systematic, separated;
+  double seconds = 0;  ///< wall time
+};
+
+/// Emulates run `index` of the study with seed `seed` into `scratch` (its
+/// vectors are cleared and refilled, keeping their capacity, so a worker
+/// re-uses the same pages run after run) and solves it.
+MonteCarloRun run_monte_carlo_case(const Scenario& s, uint64_t seed, int index,
+                                   const MonteCarloOptions& opt, MemoryRunSink& scratch);
+
+/// Statistics of errors and sigmas; `separated` picks the method.
+ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated);
+
+/// The whole study, parallel over runs. Throws InputError for a bad
+/// scenario (found on the first run).
+MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt);
+
+}  // namespace rig::sim

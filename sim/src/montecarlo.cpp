@@ -1,0 +1,105 @@
+// Monte-Carlo study; see montecarlo.h.
+#include "rig/sim/montecarlo.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+#include "rig/sim/record.h"
+
+namespace rig::sim {
+
+MonteCarloRun run_monte_carlo_case(const Scenario& s, uint64_t seed, int index,
+                                   const MonteCarloOptions& opt, MemoryRunSink& sink) {
+  MonteCarloRun out;
+  out.index = index;
+  out.seed = seed;
+  sink.run.imu.clear();
+  sink.run.table.clear();
+  sink.run.steps.clear();
+  simulate(s, seed, sink);
+  const ParamVec& truth = s.errors.k;
+  SolveOptions so;
+  so.threads = 1;  // parallel over runs instead
+  so.max_iterations = opt.max_iterations;
+  const SystematicResult r = solve_systematic(sink.run, so);
+  out.sys_error = r.estimate.k - truth;
+  out.sys_sigma = r.sigma;
+  out.sys_iterations = r.iterations;
+  out.sys_converged = r.converged;
+  out.residual_sigma_mps2 = r.residual_sigma_mps2;
+  if (opt.separated) {
+    const SeparatedResult p = solve_separated(sink.run);
+    out.sep_error = p.estimate.k - truth;
+    out.sep_sigma = p.sigma;
+  }
+  return out;
+}
+
+ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated) {
+  ErrorStats st;
+  if (runs.empty()) return st;
+  ParamVec sq = ParamVec::Zero();
+  for (const auto& r : runs) {
+    const ParamVec& e = separated ? r.sep_error : r.sys_error;
+    st.mean += e;
+    sq += e.cwiseProduct(e);
+    st.sigma += separated ? r.sep_sigma : r.sys_sigma;
+  }
+  const double n = static_cast<double>(runs.size());
+  st.mean /= n;
+  st.rms = (sq / n).cwiseSqrt();
+  st.sigma /= n;
+  return st;
+}
+
+MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt) {
+  validate(s, s.name);
+  const auto t0 = std::chrono::steady_clock::now();
+  MonteCarloResult res;
+  res.runs.resize(static_cast<size_t>(std::max(0, opt.runs)));
+  int jobs = opt.jobs > 0 ? opt.jobs : static_cast<int>(std::thread::hardware_concurrency());
+  jobs = std::clamp(jobs, 1, std::max(1, opt.runs));
+  std::atomic<int> next{0};
+  std::atomic<bool> failed{false};
+  std::mutex mu;
+  int done = 0;
+  std::exception_ptr error;
+  // A little headroom: stop errors can lengthen a run by a few samples.
+  const auto expected = static_cast<size_t>(expected_imu_samples(s)) * 101 / 100 + 1000;
+  auto worker = [&]() {
+    MemoryRunSink scratch(expected);
+    for (;;) {
+      const int i = next.fetch_add(1);
+      if (i >= opt.runs || failed.load()) return;
+      try {
+        res.runs[static_cast<size_t>(i)] =
+            run_monte_carlo_case(s, opt.seed + static_cast<uint64_t>(i), i, opt, scratch);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error) error = std::current_exception();
+        failed = true;
+        return;
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      ++done;
+      if (opt.progress) opt.progress(done, opt.runs);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 1; j < jobs; ++j) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+  res.systematic = error_stats(res.runs, false);
+  if (opt.separated) res.separated = error_stats(res.runs, true);
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+}  // namespace rig::sim
