@@ -1,0 +1,37 @@
+// Statistical check of the systematic solver's predicted sigma: over 60
+// Monte-Carlo runs of a short, low-rate scenario the RMS error of every
+// parameter is within [0.7, 1.3] of the mean predicted sigma (the RMS/sigma
+// of 60 runs scatters by ~0.09, so this is a ~3.3-sigma band).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "rig/sim/montecarlo.h"
+#include "study_test_util.h"
+
+namespace rig {
+namespace {
+
+TEST(MonteCarlo, PredictedSigmaIsHonest) {
+  // GIVEN the short scenario (50 Hz, 30 s windows) with the paper's errors and noise
+  // WHEN 60 runs are emulated and solved
+  // THEN RMS / sigma is within [0.7, 1.3] for every parameter
+  sim::MonteCarloOptions opt;
+  opt.runs = 60;
+  opt.seed = 1000;
+  const sim::MonteCarloResult r = sim::run_monte_carlo(study_test::short_scenario(), opt);
+  ASSERT_EQ(r.runs.size(), 60u);
+  for (int i = 0; i < kNumParams; ++i) {
+    const double ratio = r.systematic.rms[i] / r.systematic.sigma[i];
+    EXPECT_GE(ratio, 0.7) << kParamNames[i];
+    EXPECT_LE(ratio, 1.3) << kParamNames[i];
+    // The mean is consistent with zero: |mean| < 4 sigma / sqrt(runs).
+    EXPECT_LT(std::abs(r.systematic.mean[i]), 4.0 * r.systematic.sigma[i] / std::sqrt(60.0))
+        << kParamNames[i];
+  }
+  for (const auto& run : r.runs) EXPECT_TRUE(run.sys_converged) << "run " << run.index;
+}
+
+}  // namespace
+}  // namespace rig

@@ -1,0 +1,119 @@
+// rigcal montecarlo / compare / navtest end to end on a short scenario:
+// the documented JSON shapes, the CSVs, the figures, the exit codes.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "rig/calib/imu_errors.h"
+#include "study_test_util.h"
+
+namespace rig {
+namespace {
+
+using study_test::fresh_dir;
+using study_test::is_png;
+using study_test::rigcal;
+
+nlohmann::json read_json(const std::filesystem::path& f) {
+  std::ifstream in(f);
+  return nlohmann::json::parse(in);
+}
+
+std::filesystem::path short_scenario_file(const std::filesystem::path& dir) {
+  const auto f = dir / "short.toml";
+  std::ofstream(f) << study_test::short_scenario_toml();
+  return f;
+}
+
+TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
+  // GIVEN a short scenario WHEN 4 runs are studied on 2 jobs
+  // THEN montecarlo.json is {"runs", "parameters", "separated"} with the 21
+  // parameters each {rms, mean, sigma}; the CSV has a row per run; two PNGs
+  const auto dir = fresh_dir("mc_cli");
+  const auto sc = short_scenario_file(dir);
+  ASSERT_EQ(rigcal("montecarlo -q --scenario " + sc.string() + " --runs 4 --jobs 2 --seed 3 -o " +
+                       (dir / "out").string(),
+                   dir / "log.txt"),
+            0);
+  const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
+  ASSERT_EQ(j.size(), 3u);
+  EXPECT_EQ(j.at("runs").get<int>(), 4);
+  for (const char* method : {"parameters", "separated"}) {
+    const auto& p = j.at(method);
+    ASSERT_EQ(p.size(), static_cast<size_t>(kNumParams)) << method;
+    for (auto name : kParamNames) {
+      const auto& e = p.at(std::string(name));
+      ASSERT_EQ(e.size(), 3u);
+      EXPECT_GE(e.at("rms").get<double>(), 0.0);
+      EXPECT_GT(e.at("sigma").get<double>(), 0.0) << method << " " << name;
+      EXPECT_LE(std::abs(e.at("mean").get<double>()), e.at("rms").get<double>() * (1 + 1e-12));
+    }
+  }
+  // SI: a scale-factor error of a few ppm is ~1e-6, not ~1.
+  EXPECT_LT(j["parameters"]["dKax"]["rms"].get<double>(), 1e-3);
+  std::ifstream csv(dir / "out" / "montecarlo_runs.csv");
+  int lines = 0;
+  for (std::string l; std::getline(csv, l);) ++lines;
+  EXPECT_EQ(lines, 5);
+  EXPECT_TRUE(is_png(dir / "out" / "montecarlo_systematic.png"));
+  EXPECT_TRUE(is_png(dir / "out" / "montecarlo_separated.png"));
+}
+
+TEST(CompareAndNavtestCli, TruthNavigatesBetterThanNone) {
+  // GIVEN the calibrations of one short run (rigcal compare)
+  // WHEN each navigates a resting IMU for 0.5 h (rigcal navtest)
+  // THEN navtest.json names none, truth and each file's stem; the truth
+  // beats no compensation; series and figures are written
+  const auto dir = fresh_dir("nav_cli");
+  const auto sc = short_scenario_file(dir);
+  const auto out = dir / "out";
+  ASSERT_EQ(
+      rigcal("compare -q --scenario " + sc.string() + " -o " + out.string(), dir / "compare.txt"),
+      0);
+  EXPECT_TRUE(is_png(out / "compare_dwells_uncalibrated.png"));
+  EXPECT_TRUE(is_png(out / "compare_dwells_systematic.png"));
+  ASSERT_EQ(rigcal("navtest -q " + (out / "systematic.json").string() + " " +
+                       (out / "separated.json").string() + " --scenario " + sc.string() +
+                       " --hours 0.5 -o " + out.string(),
+                   dir / "navtest.txt"),
+            0);
+  const nlohmann::json j = read_json(out / "navtest.json");
+  ASSERT_EQ(j.size(), 1u);
+  const auto& c = j.at("cases");
+  ASSERT_EQ(c.size(), 4u);
+  for (const char* n : {"none", "truth", "systematic", "separated"}) {
+    ASSERT_TRUE(c.contains(n)) << n;
+    ASSERT_EQ(c[n].size(), 4u);
+    for (const char* k :
+         {"att_x_max_arcsec", "att_y_max_arcsec", "att_z_max_arcmin", "vel_max_mps"})
+      EXPECT_GE(c[n].at(k).get<double>(), 0.0);
+  }
+  for (const char* k : {"att_x_max_arcsec", "att_y_max_arcsec", "att_z_max_arcmin", "vel_max_mps"})
+    EXPECT_LT(c["truth"][k].get<double>(), c["none"][k].get<double>()) << k;
+  EXPECT_LT(c["systematic"]["vel_max_mps"].get<double>(), c["none"]["vel_max_mps"].get<double>());
+  EXPECT_TRUE(std::filesystem::exists(out / "navtest_truth.csv"));
+  EXPECT_TRUE(is_png(out / "navtest_attitude.png"));
+  EXPECT_TRUE(is_png(out / "navtest_velocity.png"));
+}
+
+TEST(StudyCli, BadInputExitsTwo) {
+  // GIVEN bad arguments or files WHEN run THEN exit code 2 and one message
+  const auto dir = fresh_dir("bad_cli");
+  EXPECT_EQ(rigcal("montecarlo --runs 0 -o " + dir.string()), 2);
+  EXPECT_EQ(rigcal("montecarlo --scenario /nonexistent/s.toml -o " + dir.string()), 2);
+  EXPECT_EQ(rigcal("compare --scenario /nonexistent/s.toml -o " + dir.string()), 2);
+  EXPECT_EQ(rigcal("navtest /nonexistent/cal.json -o " + dir.string()), 2);
+  EXPECT_EQ(rigcal("navtest --hours -1 -o " + dir.string()), 2);
+  std::ofstream(dir / "truth.json") << "{\"format\": \"rig-calibration/1\"}";
+  EXPECT_EQ(rigcal("navtest --hours 0.01 " + (dir / "truth.json").string() + " -o " + dir.string()),
+            2);
+  std::ofstream(dir / "bad.toml") << "[imu]\nrate_hz = 5.0\n";
+  EXPECT_EQ(rigcal("montecarlo --runs 2 --scenario " + (dir / "bad.toml").string() + " -o " +
+                   dir.string()),
+            2);
+}
+
+}  // namespace
+}  // namespace rig
