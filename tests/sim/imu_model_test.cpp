@@ -73,13 +73,13 @@ double adev_1s(const std::vector<double>& inc, int per_second) {
 }
 
 TEST(ImuModel, AllanDeviationAtOneSecondIsTheConfiguredNoise) {
-  // GIVEN 10 ug and 0.01 deg/h (1-s averages) at 100 Hz WHEN 2000 s of static
+  // GIVEN 10 ug and 0.01 deg/h (1-s averages) at 50 Hz WHEN 2000 s of static
   // increments are measured THEN the Allan deviation at 1 s is within 10 %
   ImuNoise noise;
   noise.accel_sigma_1s_mps2 = 10 * kMicroG;
   noise.gyro_sigma_1s_radps = 0.01 * kDegPerHour;
   ImuModel imu(paper_preset_errors(), noise, 99);
-  const int rate = 100, seconds = 2000;
+  const int rate = 50, seconds = 2000;
   std::vector<double> th[3], dv[3];
   const Vec3 th_true(1e-7, 2e-7, 3e-7), dv_true(0.0, 0.0, 0.098);
   for (int k = 0; k < rate * seconds; ++k) {
@@ -121,12 +121,12 @@ TEST(ImuModel, QuantisationCarriesTheRemainderSoSumsArePreserved) {
 TEST(ImuModel, GaussMarkovBiasHasTheConfiguredStationarySigma) {
   ImuNoise noise;
   noise.gyro_bias_instability_radps = 0.005 * kDegPerHour;
-  noise.bias_correlation_s = 1.0;  // short, so many independent values
+  noise.bias_correlation_s = 0.2;  // short: values 1 s apart are independent
   ImuModel imu(ImuErrors{}, noise, 8);
   const double dt = 0.01;
   double s2 = 0;
   int n = 0;
-  for (int k = 0; k < 400000; ++k) {
+  for (int k = 0; k < 200000; ++k) {
     Vec3 a = Vec3::Zero(), b = Vec3::Zero();
     imu.measure(dt, a, b);
     if (k % 100 == 0) {

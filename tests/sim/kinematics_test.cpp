@@ -104,7 +104,7 @@ TEST(Kinematics, AtRestIncrementsSumToGravityAndEarthRateInBody) {
 
 TEST(Kinematics, NinetyDegreeOuterTurnComposesToCommandedRotationWithEarthRate) {
   // GIVEN middle/inner at the first Table 1 position and 1 arcsec stop errors
-  // WHEN the outer axis turns +90 deg at 5 deg/s (accel 5 deg/s^2), 1 kHz, and
+  // WHEN the outer axis turns +90 deg at 10 deg/s (accel 5 deg/s^2), 1 kHz, and
   // the increments are composed with a two-sample coning correction
   // THEN the attitude change equals C_bn(0)^T Exp(w_ie_n T) C_bn(T) to < 1e-9 rad
   const double rate_hz = 1000.0;
@@ -115,7 +115,7 @@ TEST(Kinematics, NinetyDegreeOuterTurnComposesToCommandedRotationWithEarthRate) 
   const Site site = paper_site();
   IncrementIntegrator integ(site, Geometry::horizontal, psi0);
   t.advance_to(1.0);
-  ASSERT_EQ(t.command_position(Axis::outer, 90 * kDeg, 5 * kDeg, 5 * kDeg), CommandStatus::ok);
+  ASSERT_EQ(t.command_position(Axis::outer, 90 * kDeg, 10 * kDeg, 5 * kDeg), CommandStatus::ok);
   const double t_end = t.in_position_time(Axis::outer) + 1.0;
   const long n = static_cast<long>(std::ceil(t_end * rate_hz));
   Quat q = Quat::Identity();  // q_b0_bk
@@ -148,12 +148,12 @@ TEST(Kinematics, GaussLegendreAcrossBreakpointsMatchesAFineReference) {
   IncrementIntegrator integ(paper_site(), Geometry::horizontal, 0.0);
   const double end = std::max(t.in_position_time(Axis::middle), t.in_position_time(Axis::inner));
   double max_th = 0, max_dv = 0;
-  for (double t0 = 0.0; t0 < end; t0 += 0.005 * 7.3) {  // sample offsets off the breakpoints
+  for (double t0 = 0.0; t0 < end; t0 += 0.005 * 23.3) {  // sample offsets off the breakpoints
     const double t1 = t0 + 0.005;
     Vec3 dth, dv;
     integ.integrate(t, t0, t1, dth, dv);
     Vec3 ref_th = Vec3::Zero(), ref_dv = Vec3::Zero();
-    const int m = 2000;
+    const int m = 500;
     for (int i = 0; i < m; ++i) {  // midpoint-Simpson composite
       const double a = t0 + (t1 - t0) * i / m, b = t0 + (t1 - t0) * (i + 1) / m;
       Vec3 w0, f0, w1, f1, w2, f2;

@@ -38,7 +38,7 @@ SimSummary RecordedRun::summary_;
 TEST_F(RecordedRun, ReadsBackWithRigReadRun) {
   const rig::Run& r = *run_;
   EXPECT_EQ(r.info.geometry, Geometry::horizontal);
-  EXPECT_DOUBLE_EQ(r.info.imu_rate_hz, 100.0);
+  EXPECT_DOUBLE_EQ(r.info.imu_rate_hz, 50.0);
   EXPECT_TRUE(r.info.gravity_given);
   EXPECT_DOUBLE_EQ(r.info.site.gravity_mps2, 9.8);
   EXPECT_NEAR(r.info.site.earth_rate_radps, 15.04107 * kDegPerHour, 1e-18);
@@ -48,7 +48,7 @@ TEST_F(RecordedRun, ReadsBackWithRigReadRun) {
   EXPECT_EQ(summary_.imu_samples, expected_imu_samples(short_paper_scenario()));
   // Sample times are exactly k / rate; the first interval starts at 0.
   for (size_t k = 0; k < r.imu.size(); k += 997)
-    EXPECT_EQ(r.imu[k].t_s, static_cast<double>(k + 1) / 100.0);
+    EXPECT_EQ(r.imu[k].t_s, static_cast<double>(k + 1) / 50.0);
   EXPECT_EQ(r.table.front().t_s, 0.0);
   EXPECT_DOUBLE_EQ(r.table[1].t_s - r.table[0].t_s, 0.1);
   EXPECT_GE(r.imu.back().t_s, r.steps.back().dwell_end_s);
@@ -70,8 +70,8 @@ TEST_F(RecordedRun, StepsFollowThePlanSequence) {
       EXPECT_EQ(st[k].align_start_s, st[k - 1].rotate_end_s);  // previous dwell
       EXPECT_EQ(st[k].rotate_start_s, st[k - 1].dwell_end_s);
     }
-    // 90 deg at 5 deg/s, 5 deg/s^2, then 1 s settle.
-    EXPECT_NEAR(st[k].rotate_end_s - st[k].rotate_start_s, 18.0 + 1.0 + 1.0, 1e-9);
+    // 90 deg at 10 deg/s, 5 deg/s^2, then 1 s settle.
+    EXPECT_NEAR(st[k].rotate_end_s - st[k].rotate_start_s, 9.0 + 2.0 + 1.0, 1e-9);
   }
 }
 
@@ -113,7 +113,7 @@ TEST(Record, WindowsAreStationaryExceptDuringRotations) {
       EXPECT_LT(x.dtheta_b.norm(), 1.01 * s.site.earth_rate_radps * dt);
       ++n;
     }
-    EXPECT_GT(n, 1900) << what << " step " << step;
+    EXPECT_GT(n, 950) << what << " step " << step;
   };
   for (const StepWindow& w : r.steps) {
     check_static(w.rotate_end_s, w.dwell_end_s, "dwell", w.step);
@@ -122,7 +122,7 @@ TEST(Record, WindowsAreStationaryExceptDuringRotations) {
     for (const ImuSample& x : r.imu)
       if (x.t_s - dt >= w.rotate_start_s && x.t_s <= w.rotate_end_s)
         max_rate = std::max(max_rate, x.dtheta_b.norm() / dt);
-    EXPECT_NEAR(max_rate, 5 * kDeg, 1e-3 * kDeg) << w.step;
+    EXPECT_NEAR(max_rate, 10 * kDeg, 1e-3 * kDeg) << w.step;
   }
 }
 

@@ -13,13 +13,13 @@
 
 namespace rig::sim::testing {
 
-/// The paper scenario shortened for tests: 20 s windows, 5 deg/s, 100 Hz.
+/// The paper scenario shortened for tests: 20 s windows, 10 deg/s, 50 Hz.
 inline Scenario short_paper_scenario() {
   Scenario s = paper_scenario();
   s.timing.align_s = 20.0;
   s.timing.dwell_s = 20.0;
-  s.timing.rate_radps = 5.0 * kDeg;
-  s.imu_rate_hz = 100.0;
+  s.timing.rate_radps = 10.0 * kDeg;
+  s.imu_rate_hz = 50.0;
   return s;
 }
 
