@@ -1,13 +1,11 @@
 # rig_daemon: the rigd event loop, sequencer, recorder, control socket.
+# rig_sim supplies the plan types (rig::sim::Plan, equal_interval_plan,
+# read_plan_file) until they move to rig_calib.
 file(GLOB RIG_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(RIG_DAEMON_SOURCES)
-  add_library(rig_daemon STATIC ${RIG_DAEMON_SOURCES})
-  target_include_directories(rig_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(rig_daemon PUBLIC rig_calib rig_drivers spdlog::spdlog Boost::boost PkgConfig::TOMLPP)
-else()
-  add_library(rig_daemon INTERFACE)
-  target_link_libraries(rig_daemon INTERFACE rig_calib spdlog::spdlog)
-endif()
+add_library(rig_daemon STATIC ${RIG_DAEMON_SOURCES})
+target_include_directories(rig_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(rig_daemon PUBLIC rig_calib rig_drivers rig_sim spdlog::spdlog Boost::boost
+                                        PkgConfig::TOMLPP Threads::Threads)
 
 add_executable(rigd tools/rigd_main.cpp)
 target_link_libraries(rigd PRIVATE rig_daemon CLI11::CLI11)

@@ -1,13 +1,296 @@
-// rigctl: control client for rigd (filled in by issue 7).
+// rigctl: the control client of rigd (proto/control.md).
+//   rigctl [--socket PATH | --tcp HOST:PORT --token-file F] start|status|watch|abort|runs|result
+//   [--json]
+#include <unistd.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/local/stream_protocol.hpp>
+#include <boost/asio/read_until.hpp>
+#include <boost/asio/streambuf.hpp>
+#include <boost/asio/write.hpp>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "rig/calib/cli_util.h"
+#include "rig/calib/imu_errors.h"
+#include "rig/calib/report.h"
+#include "rig/daemon/config.h"
+#include "rig/daemon/version.h"
+
+namespace asio = boost::asio;
+using json = nlohmann::json;
+
+namespace {
+
+constexpr int kExitAborted = 3;  ///< watch: the run ended aborted
+
+/// One connection: banner, then request/response lines.
+class Client {
+ public:
+  Client(const std::string& socket_path, const std::string& tcp, const std::string& token)
+      : token_(token) {
+    if (!tcp.empty()) {
+      std::string host;
+      unsigned short port = 0;
+      rig::daemon::split_host_port(tcp, "--tcp", host, port);
+      auto s = std::make_unique<asio::ip::tcp::socket>(io_);
+      asio::ip::tcp::resolver res(io_);
+      try {
+        asio::connect(*s, res.resolve(host, std::to_string(port)));
+      } catch (const boost::system::system_error& e) {
+        throw std::runtime_error("cannot connect to rigd at " + tcp + ": " + e.what());
+      }
+      tcp_ = std::move(s);
+    } else {
+      auto s = std::make_unique<asio::local::stream_protocol::socket>(io_);
+      try {
+        s->connect(asio::local::stream_protocol::endpoint(socket_path));
+      } catch (const boost::system::system_error& e) {
+        throw std::runtime_error("cannot connect to rigd at " + socket_path + ": " + e.what() +
+                                 " (is rigd running? --socket PATH)");
+      }
+      unix_ = std::move(s);
+    }
+    banner_ = read();
+    if (banner_.value("protocol", "") != rig::daemon::kProtocol)
+      throw std::runtime_error("the peer is not rigd (" + banner_.dump() + ")");
+  }
+
+  json request(json req) {
+    if (!token_.empty()) req["token"] = token_;
+    const std::string line = req.dump() + "\n";
+    if (tcp_)
+      asio::write(*tcp_, asio::buffer(line));
+    else
+      asio::write(*unix_, asio::buffer(line));
+    return read();
+  }
+  /// Next line from rigd; throws when the connection closes.
+  json read() {
+    boost::system::error_code ec;
+    const size_t n =
+        tcp_ ? asio::read_until(*tcp_, buf_, '\n', ec) : asio::read_until(*unix_, buf_, '\n', ec);
+    if (ec) throw std::runtime_error("connection to rigd lost (" + ec.message() + ")");
+    std::string line(asio::buffers_begin(buf_.data()),
+                     asio::buffers_begin(buf_.data()) + static_cast<std::ptrdiff_t>(n));
+    buf_.consume(n);
+    json j = json::parse(line, nullptr, false);
+    if (j.is_discarded()) throw std::runtime_error("rigd sent a line that is not JSON");
+    return j;
+  }
+
+ private:
+  asio::io_context io_;
+  std::unique_ptr<asio::ip::tcp::socket> tcp_;
+  std::unique_ptr<asio::local::stream_protocol::socket> unix_;
+  asio::streambuf buf_;
+  std::string token_;
+  json banner_;
+};
+
+int fail_reply(const json& r) {
+  std::fprintf(stderr, "rigctl: rigd refused: %s (%s)\n", r.value("message", "").c_str(),
+               r.value("error", "").c_str());
+  return r.value("error", "") == "bad_request" ? rig::kExitUsage : rig::kExitFailure;
+}
+
+std::string fmt_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  const long v = std::lround(s);
+  char b[32];
+  if (v >= 3600)
+    std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", v / 3600, (v / 60) % 60, v % 60);
+  else
+    std::snprintf(b, sizeof b, "%02ld:%02ld", v / 60, v % 60);
+  return b;
+}
+
+/// "[#########.......] step 5/16 dwell  t=1234.5 s  ETA 12:00 (wall 00:12)"
+std::string progress_line(const json& ev) {
+  const int steps = ev.value("steps", 0), done = ev.value("steps_done", 0);
+  const int width = 24;
+  const int fill = steps > 0 ? done * width / steps : 0;
+  std::string bar(static_cast<size_t>(fill), '#');
+  bar.resize(width, '.');
+  char b[256];
+  const double t = ev["sensor_time_s"].is_number() ? ev["sensor_time_s"].get<double>() : NAN;
+  std::snprintf(b, sizeof b, "[%s] step %d/%d %-9s sensor t=%.1f s  ETA %s (wall %s)", bar.c_str(),
+                ev.value("step", 0), steps, ev.value("phase", "").c_str(), t,
+                fmt_duration(ev.value("eta_s", NAN)).c_str(),
+                fmt_duration(ev.value("eta_wall_s", NAN)).c_str());
+  return b;
+}
+
+int do_watch(Client& c, bool as_json) {
+  json r = c.request({{"cmd", "watch"}});
+  if (!r.value("ok", false)) return fail_reply(r);
+  const bool tty = ::isatty(STDOUT_FILENO) && !as_json;
+  for (;;) {
+    json ev = c.read();
+    if (as_json) {
+      std::cout << ev.dump() << std::endl;
+    } else if (ev.value("event", "") == "progress") {
+      if (tty)
+        std::cout << "\r" << progress_line(ev) << "\033[K" << std::flush;
+      else
+        std::cout << progress_line(ev) << "\n";
+    }
+    if (ev.value("event", "") == "end") {
+      const std::string st = ev.value("state", "");
+      if (!as_json) {
+        if (tty) std::cout << "\n";
+        std::cout << "run " << ev.value("run", "") << " " << st;
+        if (!ev.value("reason", "").empty()) std::cout << ": " << ev.value("reason", "");
+        std::cout << " (" << ev.value("steps_done", 0) << "/" << ev.value("steps", 0) << " steps"
+                  << (ev.value("calibration", false) ? ", calibration written" : "") << ")"
+                  << std::endl;
+      }
+      return st == "completed" ? rig::kExitOk : kExitAborted;
+    }
+  }
+}
+
+int do_result(Client& c, const std::string& run, bool as_json) {
+  json req = {{"cmd", "result"}};
+  if (!run.empty()) req["run"] = run;
+  json r = c.request(req);
+  if (!r.value("ok", false)) return fail_reply(r);
+  if (as_json) {
+    std::cout << r["calibration"].dump(2) << std::endl;
+    return rig::kExitOk;
+  }
+  std::cout << r.value("report", "");
+  return rig::kExitOk;
+}
+
+int do_status(Client& c, bool as_json) {
+  json r = c.request({{"cmd", "status"}});
+  if (!r.value("ok", false)) return fail_reply(r);
+  if (as_json) {
+    std::cout << r.dump(2) << std::endl;
+    return rig::kExitOk;
+  }
+  const json& rig = r["rig"];
+  std::cout << "rigd " << r.value("rigd", "") << ": rig "
+            << (rig.value("ready", false) ? "ready" : "not ready: " + rig.value("error", ""))
+            << ", resident " << r.value("rss_kb", 0) / 1024.0 << " MB\n";
+  if (rig.contains("imu") && rig["imu"].is_object()) {
+    const json& h = rig["imu"];
+    std::printf("imu: %.1f Hz (sensor), %llu samples, %llu gaps, latency p50 %.0f us p99 %.0f us\n",
+                h.value("rate_hz", 0.0), h.value("samples", 0ULL), h.value("gaps", 0ULL),
+                h.value("latency_p50_us", 0.0), h.value("latency_p99_us", 0.0));
+  }
+  if (r["run"].is_object()) {
+    const json& run = r["run"];
+    std::cout << "run " << run.value("run", "") << ": " << run.value("state", "");
+    if (r.value("active", false)) std::cout << "  " << progress_line(run);
+    if (!run.value("reason", "").empty()) std::cout << " (" << run.value("reason", "") << ")";
+    std::cout << "\n";
+    if (run["live_y2_mps2"].is_array())
+      std::printf("live Y2: %.3e %.3e %.3e m/s^2\n", run["live_y2_mps2"][0].get<double>(),
+                  run["live_y2_mps2"][1].get<double>(), run["live_y2_mps2"][2].get<double>());
+  } else {
+    std::cout << "no run since rigd started\n";
+  }
+  return rig::kExitOk;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"rigctl: control client for rigd (filled in by issue 7)", "rigctl"};
-  app.require_subcommand(0);
-  return rig::run_tool(app, argc, argv, [&] {
-    std::puts(app.help().c_str());
-    return rig::kExitOk;
+  CLI::App app{"rigctl: control client for rigd", "rigctl"};
+  std::string socket_path = "/run/rigd/rigd.sock", tcp, token_file;
+  bool as_json = false;
+  app.add_option("--socket", socket_path, "rigd's Unix control socket")->capture_default_str();
+  app.add_option("--tcp", tcp, "rigd's TCP listener HOST:PORT (needs --token-file)");
+  app.add_option("--token-file", token_file, "file holding the access token (TCP)");
+  app.add_flag("--json", as_json, "print rigd's JSON replies");
+  app.require_subcommand(1, 1);
+  auto* start = app.add_subcommand("start", "start a calibration run");
+  double align_s = 0, dwell_s = 0, rate_dps = 0;
+  std::string plan, label;
+  start->add_option("--align", align_s, "alignment window after each position move (s)");
+  start->add_option("--dwell", dwell_s, "dwell after each rotation (s)");
+  start->add_option("--rate", rate_dps, "rotation rate (deg/s)");
+  start->add_option("--plan", plan, "\"equal-interval\" or a plan file on rigd's host");
+  start->add_option("--label", label, "free text kept with the run");
+  bool start_watch = false;
+  start->add_flag("--watch", start_watch, "then watch the run until it ends");
+  auto* status = app.add_subcommand("status", "daemon, rig and run status");
+  auto* watch = app.add_subcommand("watch",
+                                   "follow the run with a progress bar; exit 0 when it "
+                                   "completes, 3 when it aborts");
+  auto* abort_cmd = app.add_subcommand("abort", "abort the run (axes stopped, data kept)");
+  std::string reason;
+  abort_cmd->add_option("--reason", reason, "why (kept in the run's outcome)");
+  auto* runs = app.add_subcommand("runs", "list recorded runs");
+  auto* result = app.add_subcommand("result", "calibration of a run (default: the newest)");
+  std::string run_id;
+  result->add_option("run", run_id, "run id (see runs)");
+  for (auto* s : {start, status, watch, abort_cmd, runs, result})
+    s->add_flag("--json", as_json, "print rigd's JSON replies");
+
+  return rig::run_tool(app, argc, argv, [&]() -> int {
+    if (!tcp.empty() && token_file.empty())
+      throw rig::InputError("--tcp needs --token-file: rigd's TCP listener requires the token");
+    std::string token;
+    if (!token_file.empty()) {
+      std::ifstream in(token_file);
+      if (!in) throw rig::InputError("--token-file " + token_file + ": cannot be read");
+      std::getline(in, token);
+      while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back())))
+        token.pop_back();
+    }
+    Client c(socket_path, tcp, token);
+    if (start->parsed()) {
+      json opts = json::object();
+      if (align_s > 0) opts["align_s"] = align_s;
+      if (dwell_s > 0) opts["dwell_s"] = dwell_s;
+      if (rate_dps > 0) opts["rate_dps"] = rate_dps;
+      if (!plan.empty()) opts["plan"] = plan;
+      if (!label.empty()) opts["label"] = label;
+      json r = c.request({{"cmd", "start"}, {"options", opts}});
+      if (!r.value("ok", false)) return fail_reply(r);
+      if (as_json)
+        std::cout << r.dump() << std::endl;
+      else
+        std::cout << "run " << r.value("run", "") << " started (" << r.value("steps", 0)
+                  << " steps) in " << r.value("dir", "") << std::endl;
+      return start_watch ? do_watch(c, as_json) : rig::kExitOk;
+    }
+    if (status->parsed()) return do_status(c, as_json);
+    if (watch->parsed()) return do_watch(c, as_json);
+    if (abort_cmd->parsed()) {
+      json req = {{"cmd", "abort"}};
+      if (!reason.empty()) req["reason"] = reason;
+      json r = c.request(req);
+      if (!r.value("ok", false)) return fail_reply(r);
+      if (as_json)
+        std::cout << r.dump() << std::endl;
+      else
+        std::cout << "run " << r.value("run", "") << " aborted" << std::endl;
+      return rig::kExitOk;
+    }
+    if (runs->parsed()) {
+      json r = c.request({{"cmd", "runs"}});
+      if (!r.value("ok", false)) return fail_reply(r);
+      if (as_json) {
+        std::cout << r["runs"].dump(2) << std::endl;
+        return rig::kExitOk;
+      }
+      for (const auto& e : r["runs"])
+        std::printf("%-20s %-11s %2d/%-2d %s %s\n", e.value("id", "").c_str(),
+                    e.value("state", "").c_str(), e.value("steps_done", 0),
+                    e.value("steps_total", 0), e.value("calibration", false) ? "cal" : "   ",
+                    e.value("reason", "").c_str());
+      return rig::kExitOk;
+    }
+    if (result->parsed()) return do_result(c, run_id, as_json);
+    return rig::kExitUsage;
   });
 }

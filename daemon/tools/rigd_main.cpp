@@ -1,13 +1,34 @@
-// rigd: the calibration daemon (filled in by issue 7).
+// rigd: the calibration daemon. Reads its TOML configuration, listens on the
+// control socket, connects to the rig and runs calibrations on request.
+#include <spdlog/spdlog.h>
+
+#include <csignal>
 #include <cstdio>
 
 #include "rig/calib/cli_util.h"
+#include "rig/daemon/config.h"
+#include "rig/daemon/daemon.h"
+#include "rig/daemon/version.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"rigd: the calibration daemon (filled in by issue 7)", "rigd"};
-  app.require_subcommand(0);
+  CLI::App app{"rigd: the calibration daemon (systemd service rigd.service)", "rigd"};
+  std::string config = rig::daemon::kDefaultConfigPath;
+  bool check = false;
+  app.add_option("-c,--config", config, "configuration file (TOML)")->capture_default_str();
+  app.add_flag("--check", check, "check the configuration and exit");
+  app.set_version_flag("--version", rig::daemon::kVersion);
   return rig::run_tool(app, argc, argv, [&] {
-    std::puts(app.help().c_str());
-    return rig::kExitOk;
+    const auto cfg = rig::daemon::load_config(config);
+    if (check) {
+      std::printf("%s: configuration is valid\n", config.c_str());
+      return rig::kExitOk;
+    }
+    spdlog::set_level(spdlog::level::from_str(cfg.log_level));
+    // journald adds its own timestamps; keep lines short and parseable.
+    spdlog::set_pattern(std::getenv("JOURNAL_STREAM") ? "<%l> %v" : "[%H:%M:%S.%e] %l: %v");
+    std::signal(SIGPIPE, SIG_IGN);
+    spdlog::info("rigd {} starting with {}", rig::daemon::kVersion, config);
+    rig::daemon::Daemon d(cfg);
+    return d.run();
   });
 }

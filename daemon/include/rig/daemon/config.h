@@ -1,0 +1,67 @@
+// rigd's configuration: a TOML file (systemd/rigd.toml is the commented
+// example). Every key is checked: an unknown key or a bad value throws
+// rig::InputError naming the file, the key and the fix (rigd exits 2).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "rig/calib/earth.h"
+#include "rig/calib/units.h"
+
+namespace rig::daemon {
+
+inline constexpr const char* kDefaultConfigPath = "/etc/rigd/rigd.toml";
+
+/// How the plan is run; SI inside.
+struct PlanConfig {
+  std::string name = "equal-interval";  ///< "equal-interval" or a plan file (TOML) path
+  double align_s = 300.0;               ///< static alignment after each position move (s)
+  double dwell_s = 300.0;               ///< static dwell after each rotation (s)
+  double rate_radps = 1.0 * kDeg;       ///< rotation cruise rate (rad/s)
+  double accel_radps2 = 5.0 * kDeg;     ///< rotation acceleration (rad/s^2)
+  double move_rate_radps = 5.0 * kDeg;  ///< position moves between rotations (rad/s)
+  double settle_s = 1.0;                ///< at rest after in-position before a window opens (s)
+};
+
+struct Config {
+  std::filesystem::path file;  ///< where it was read from ("" = defaults)
+  // [rig]
+  std::string turntable = "modbus-tcp:127.0.0.1:1502";
+  std::string imu = "socketcand:127.0.0.1:29536:can0";
+  std::string gpio = "none";
+  double imu_rate_hz = 200.0;       ///< nominal IMU sample rate (Hz)
+  double imu_timeout_s = 0.5;       ///< no sample for this long (wall s) = dropout
+  double table_poll_s = 0.02;       ///< turntable state poll period (wall s)
+  double preflight_s = 2.0;         ///< IMU stream checked over this much sensor time (s)
+  double connect_timeout_s = 10.0;  ///< give up on the rig at start-up after this (wall s)
+  // [site]
+  double latitude_deg = 45.0;
+  double height_m = 0.0;
+  double gravity_mps2 = 0.0;  ///< local gravity (m/s^2); 0 = WGS-84 normal gravity
+  double base_azimuth_deg = 0.0;
+  // [plan]
+  PlanConfig plan;
+  // [storage]
+  std::filesystem::path storage_dir = "/var/lib/rigd/runs";
+  // [control]
+  std::string unix_socket = "/run/rigd/rigd.sock";
+  std::string tcp;  ///< "HOST:PORT"; "" = off
+  std::filesystem::path token_file;
+  std::string token;  ///< read from token_file when tcp is on
+  // [log]
+  std::string log_level = "info";
+
+  Site site() const;
+};
+
+/// Reads and checks `file`. Throws InputError("FILE: [table] key ...: fix").
+Config load_config(const std::filesystem::path& file);
+/// Same from text; `where` names the source in messages.
+Config parse_config(const std::string& text, const std::string& where);
+
+/// Splits "HOST:PORT" / "[V6]:PORT"; throws InputError naming `what`.
+void split_host_port(const std::string& s, const std::string& what, std::string& host,
+                     unsigned short& port);
+
+}  // namespace rig::daemon

@@ -1,0 +1,177 @@
+// The acquisition thread: reads the IMU source, and for every sample, on
+// that one thread, feeds the live navigator and dwell fitter, updates the
+// stream-health counters and appends the sample to the run being recorded.
+// The per-sample path allocates nothing and takes no lock; the thread takes
+// its mailbox (recording and step changes from the event loop) once per
+// batch read.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rig/calib/dwell_fit.h"
+#include "rig/calib/navigator.h"
+#include "rig/calib/run_format.h"
+#include "rig/drivers/imu_source.h"
+#include "rig/drivers/turntable.h"
+
+namespace rig::daemon {
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// The step the live navigator follows; times are sensor time (s), NaN =
+/// not reached yet.
+struct LiveStep {
+  int step = 0;
+  double align_start_s = kNaN;
+  double rotate_start_s = kNaN;
+  double dwell_start_s = kNaN;
+  double dwell_s = 1.0;  ///< planned dwell length (s), the fit's time normaliser
+};
+
+/// Receive-to-update latency histogram: 1 us bins to 200 us, then 50 us
+/// bins to 10 ms, then overflow. Single writer, relaxed atomics.
+class LatencyHistogram {
+ public:
+  static constexpr int kFine = 200, kCoarse = 196, kBins = kFine + kCoarse + 1;
+  void add(double us) noexcept {
+    int b;
+    if (!(us >= 0)) us = 0;
+    if (us < kFine)
+      b = static_cast<int>(us);
+    else if (us < kFine + 50.0 * kCoarse)
+      b = kFine + static_cast<int>((us - kFine) / 50.0);
+    else
+      b = kBins - 1;
+    bins_[b].store(bins_[b].load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    n_.store(n_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    if (us > max_.load(std::memory_order_relaxed)) max_.store(us, std::memory_order_relaxed);
+  }
+  void reset() noexcept {
+    for (auto& b : bins_) b.store(0, std::memory_order_relaxed);
+    n_.store(0, std::memory_order_relaxed);
+    max_.store(0, std::memory_order_relaxed);
+  }
+  /// Upper edge of the bin holding quantile q (us); 0 when empty.
+  double quantile_us(double q) const;
+  uint64_t count() const { return n_.load(std::memory_order_relaxed); }
+  double max_us() const { return max_.load(std::memory_order_relaxed); }
+
+ private:
+  std::array<std::atomic<uint64_t>, kBins> bins_{};
+  std::atomic<uint64_t> n_{0};
+  std::atomic<double> max_{0};
+};
+
+struct StreamHealth {
+  uint64_t samples = 0;     ///< delivered since the stream started
+  uint64_t gaps = 0;        ///< sensor-time gaps (> 1.5 nominal periods) + samples lost on the wire
+  uint64_t lost = 0;        ///< decoder: samples never received
+  uint64_t bad = 0;         ///< decoder: bad checksum / incomplete / malformed
+  double rate_hz = 0;       ///< samples per sensor second over the last window
+  double wall_rate_hz = 0;  ///< samples per wall second over the last window
+  double time_scale = 0;    ///< sensor seconds per wall second over the last window
+  double last_t_s = kNaN;   ///< sensor time of the newest sample (s)
+  double since_last_s = 0;  ///< wall time since it arrived (s)
+  double latency_p50_us = 0;  ///< receive-to-update latency (us)
+  double latency_p99_us = 0;
+  double latency_max_us = 0;
+  uint64_t latency_count = 0;
+  std::string link_error;  ///< "" while the link is up
+};
+
+struct LiveFit {
+  int step = 0;
+  bool navigating = false;
+  int dwell_samples = 0;
+  Vec3 Y2 = Vec3::Constant(kNaN);  ///< live dwell velocity slope, ENU (m/s^2)
+};
+
+class ImuStream {
+ public:
+  ImuStream(drivers::ImuSource& src, double rate_hz, const Site& site);
+  ~ImuStream();
+  void start();
+  void stop();
+
+  // Mailbox, from any thread; the acquisition thread applies it at its next batch.
+  /// Starts recording into `w`; `table` (may be null) gives table.csv rows.
+  /// Resets the latency histogram.
+  void begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table);
+  void set_step(const LiveStep& s);
+  void append_step(const StepWindow& w);
+  /// Flushes and closes the run; `done(error)` runs on the acquisition thread.
+  void end_recording(std::function<void(const std::string&)> done);
+
+  StreamHealth health() const;
+  LiveFit live() const;
+  /// Sensor time of the newest sample (s); NaN before the first.
+  double last_t() const { return last_t_.load(std::memory_order_relaxed); }
+  /// A write to the run failed ("" none).
+  std::string storage_error() const;
+
+ private:
+  void run();
+  void take_mailbox();
+  void note_storage_error(const char* what);
+  void on_sample(const drivers::ImuReading& r, std::chrono::steady_clock::time_point now) noexcept;
+
+  drivers::ImuSource& src_;
+  const double rate_hz_;
+  Navigator nav_;
+  QuadraticFitter fitter_;
+  std::thread thread_;
+  std::atomic<bool> stopping_{false};
+
+  // Mailbox.
+  mutable std::mutex mb_m_;
+  std::atomic<bool> mb_pending_{false};
+  std::unique_ptr<RunWriter> mb_writer_;
+  drivers::Turntable* mb_table_ = nullptr;
+  bool mb_begin_ = false;
+  std::optional<LiveStep> mb_step_;
+  std::vector<StepWindow> mb_steps_;
+  std::function<void(const std::string&)> mb_end_;
+
+  // Acquisition-thread state.
+  std::unique_ptr<RunWriter> writer_;
+  drivers::Turntable* table_ = nullptr;
+  uint64_t table_polls_ = 0;
+  double table_last_t_ = -std::numeric_limits<double>::infinity();
+  std::chrono::steady_clock::time_point last_flush_{};
+  LiveStep step_;
+  bool aligned_ = false;
+  Vec3 sum_dtheta_ = Vec3::Zero(), sum_dv_ = Vec3::Zero();
+  double sum_dt_ = 0;
+  // The dwell's sums: the next step's alignment window when it is this dwell.
+  Vec3 dwell_dtheta_ = Vec3::Zero(), dwell_dv_ = Vec3::Zero();
+  double dwell_dt_ = 0;
+  double t_prev_ = kNaN;
+  double next_fit_t_ = 0;
+  double win_t0_ = kNaN;
+  std::chrono::steady_clock::time_point win_wall0_{};
+  uint64_t win_n_ = 0;
+
+  // Published.
+  LatencyHistogram latency_;
+  std::atomic<uint64_t> samples_{0}, gaps_{0};
+  std::atomic<double> rate_hz_meas_{0}, wall_rate_hz_{0}, time_scale_{0}, last_t_{kNaN};
+  std::atomic<int64_t> last_rx_ns_{0};
+  std::atomic<int> live_step_{0}, dwell_n_{0};
+  std::atomic<bool> navigating_{false};
+  std::array<std::atomic<double>, 3> y2_{kNaN, kNaN, kNaN};
+  mutable std::mutex err_m_;
+  std::string link_error_, storage_error_;
+};
+
+}  // namespace rig::daemon

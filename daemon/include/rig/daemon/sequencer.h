@@ -1,0 +1,120 @@
+// One calibration run on the event loop: preflight, then the plan's
+// positions and rotations, each phase timed on sensor time (the IMU's
+// sample timestamps, from ImuStream), then the end-of-run solve on a worker
+// thread. Driver commands complete on the driver's thread and are posted
+// back here; tick() is the control cycle.
+#pragma once
+
+#include <boost/asio/io_context.hpp>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rig/daemon/config.h"
+#include "rig/daemon/imu_stream.h"
+#include "rig/drivers/gpio.h"
+#include "rig/drivers/safety.h"
+#include "rig/drivers/turntable.h"
+#include "rig/sim/plan.h"
+
+namespace rig::daemon {
+
+enum class Phase { preflight, move, settle, align, rotate, dwell, solve, done };
+std::string_view phase_name(Phase p);
+
+/// What the plan turns into: one entry per rotation (calibration step).
+struct PlannedStep {
+  int position = 0;  ///< index into the plan's positions
+  bool first_of_position = false;
+  int axis = 0;  ///< 0 outer, 1 middle, 2 inner
+  double angle_rad = 0, rate_radps = 0, accel_radps2 = 0;
+};
+
+struct RigHandles {
+  drivers::Turntable& table;
+  ImuStream& stream;
+};
+
+class Sequencer : public std::enable_shared_from_this<Sequencer> {
+ public:
+  Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, sim::Plan plan,
+            PlanConfig timing, std::string id, std::filesystem::path dir,
+            std::function<void()> on_end);
+  ~Sequencer();
+
+  /// Creates the run directory and starts recording and the preflight.
+  /// Throws InputError when the directory cannot be written.
+  void start(const nlohmann::json& options);
+  /// The control cycle: safety checks, then the phase's own progress.
+  /// `trip` is the SafetyGuard's verdict on the GPIO lines.
+  void tick(drivers::SafetyTrip trip);
+  /// Stops the axes and ends the run as aborted with `reason` (idempotent).
+  void abort(const std::string& reason);
+
+  const std::string& id() const { return id_; }
+  Phase phase() const { return phase_; }
+  bool recording() const { return phase_ < Phase::solve; }
+  bool done() const { return phase_ == Phase::done; }
+  /// "running", "completed" or "aborted".
+  const std::string& state() const { return state_; }
+  const std::string& reason() const { return reason_; }
+  int steps_total() const { return static_cast<int>(steps_.size()); }
+  int step() const { return k_ + 1; }
+  nlohmann::json status() const;
+  /// One line for systemd STATUS= and logs.
+  std::string status_line() const;
+  /// Waits for the solver thread (daemon shutdown).
+  void join();
+
+ private:
+  double sensor_now() const;
+  void command_done(uint64_t gen, const std::string& err);
+  bool table_settled() const;
+  void begin_position();
+  void begin_rotation();
+  void end_run(const std::string& state, const std::string& reason);
+  void solve_worker();
+  double eta_sensor_s() const;
+  void check_safety(drivers::SafetyTrip trip);
+
+  boost::asio::io_context& io_;
+  RigHandles rig_;
+  Config cfg_;
+  sim::Plan plan_;
+  PlanConfig timing_;
+  std::string id_;
+  std::filesystem::path dir_;
+  std::function<void()> on_end_;
+  std::vector<PlannedStep> steps_;
+
+  Phase phase_ = Phase::preflight;
+  std::string state_ = "running", reason_;
+  int k_ = 0;  ///< current step index (0-based)
+  std::array<double, 3> target_{};
+  std::vector<int> moving_axes_;
+  // Phase bookkeeping (sensor time, s).
+  double phase_start_t_ = kNaN, until_t_ = kNaN, deadline_t_ = kNaN;
+  double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN;
+  double run_t0_ = kNaN;
+  uint64_t preflight_samples0_ = 0, preflight_gaps0_ = 0;
+  std::chrono::steady_clock::time_point preflight_wall0_{}, wall0_{};
+  int pending_cmds_ = 0;
+  uint64_t cmd_gen_ = 0;
+  uint64_t polls_after_cmd_ = 0;
+  bool cmd_sent_ = false;
+  std::string solve_note_;
+  long peak_rss_kb_ = 0;
+  std::thread solver_;
+  nlohmann::json options_;
+};
+
+/// Steps of `plan`, rates and accelerations from `timing` where the plan has none.
+std::vector<PlannedStep> plan_steps(const sim::Plan& plan, const PlanConfig& timing);
+/// Resident set size of this process (kB).
+long resident_kb();
+
+}  // namespace rig::daemon

@@ -1,0 +1,419 @@
+#include "rig/daemon/daemon.h"
+
+#include <spdlog/spdlog.h>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "rig/calib/run_format.h"
+#include "rig/daemon/control_server.h"
+#include "rig/daemon/imu_stream.h"
+#include "rig/daemon/run_store.h"
+#include "rig/daemon/sd_notify.h"
+#include "rig/daemon/sequencer.h"
+#include "rig/daemon/version.h"
+#include "rig/drivers/gpio.h"
+#include "rig/drivers/imu_source.h"
+#include "rig/drivers/modbus_turntable.h"
+#include "rig/drivers/safety.h"
+#include "rig/sim/plan.h"
+
+namespace rig::daemon {
+
+namespace asio = boost::asio;
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+
+namespace {
+constexpr auto kControlCycle = 5ms;   // safety checks and sequencing
+constexpr auto kWatchPeriod = 200ms;  // progress events to watchers
+
+json num_or_null(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+}  // namespace
+
+struct Daemon::Impl {
+  explicit Impl(Config c)
+      : cfg(std::move(c)),
+        store(cfg.storage_dir),
+        server(
+            io, [this](const json& r, const std::shared_ptr<Session>& s) { return handle(r, s); },
+            cfg.token) {}
+
+  Config cfg;
+  asio::io_context io;
+  RunStore store;
+  ControlServer server;
+  Notifier notifier;
+  asio::steady_timer tick_timer{io}, watch_timer{io}, wd_timer{io};
+  asio::signal_set signals{io, SIGTERM, SIGINT};
+
+  std::unique_ptr<drivers::Turntable> table;
+  std::unique_ptr<drivers::ImuSource> imu;
+  std::unique_ptr<drivers::GpioLines> gpio;
+  std::unique_ptr<drivers::SafetyGuard> guard;
+  std::unique_ptr<ImuStream> stream;
+  std::thread connector;
+  std::atomic<bool> stopping{false};
+  bool rig_ready = false;
+  std::string rig_error = "connecting";
+  drivers::SafetyTrip trip = drivers::SafetyTrip::none;
+
+  std::shared_ptr<Sequencer> seq;  ///< current or last run
+  std::vector<std::weak_ptr<Session>> watchers;
+  std::string last_status;
+  std::chrono::steady_clock::time_point last_status_at{};
+
+  // ---- start-up -------------------------------------------------------------
+  void open_listeners() {
+    if (!cfg.unix_socket.empty()) {
+      server.listen_unix(cfg.unix_socket);
+      spdlog::info("control: listening on {}", cfg.unix_socket);
+    }
+    if (!cfg.tcp.empty()) {
+      std::string host;
+      unsigned short port = 0;
+      split_host_port(cfg.tcp, "[control] tcp", host, port);
+      port = server.listen_tcp(host, port);
+      spdlog::info("control: listening on tcp {}:{} (token required)", host, port);
+    }
+  }
+
+  void start_connector() {
+    drivers::ModbusOptions mo;
+    mo.poll_period = std::chrono::milliseconds(
+        std::max<long>(1, static_cast<long>(std::lround(cfg.table_poll_s * 1000.0))));
+    table = std::make_unique<drivers::ModbusTurntable>(drivers::parse_turntable_spec(cfg.turntable),
+                                                       mo);
+    gpio = drivers::open_gpio(cfg.gpio);
+    guard = std::make_unique<drivers::SafetyGuard>(*gpio, *table);
+    connector = std::thread([this] {
+      bool table_ok = false;
+      while (!stopping) {
+        try {
+          if (!table_ok) {
+            table->connect();
+            table_ok = true;
+            spdlog::info("turntable: connected to {} ({})", table->describe(),
+                         table->identification());
+          }
+          auto src = drivers::open_imu_source(cfg.imu);
+          spdlog::info("imu: streaming from {}", src->describe());
+          asio::post(io, [this, s = std::shared_ptr<drivers::ImuSource>(std::move(src))]() mutable {
+            on_rig_connected(s);
+          });
+          return;
+        } catch (const std::exception& e) {
+          asio::post(io, [this, m = std::string(e.what())] {
+            if (m != rig_error) spdlog::warn("rig not reachable: {}; retrying", m);
+            rig_error = m;
+            notifier.status("waiting for the rig: " + m);
+          });
+          for (int i = 0; i < 20 && !stopping; ++i) std::this_thread::sleep_for(100ms);
+        }
+      }
+    });
+  }
+
+  std::shared_ptr<drivers::ImuSource> imu_keep;
+  void on_rig_connected(std::shared_ptr<drivers::ImuSource> src) {
+    imu_keep = std::move(src);
+    stream = std::make_unique<ImuStream>(*imu_keep, cfg.imu_rate_hz, cfg.site());
+    stream->start();
+    rig_ready = true;
+    rig_error.clear();
+    notifier.ready("ready: listening, rig reachable, idle");
+    spdlog::info("rigd ready");
+  }
+
+  // ---- loop -----------------------------------------------------------------
+  void arm_tick() {
+    tick_timer.expires_after(kControlCycle);
+    tick_timer.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      on_tick();
+      arm_tick();
+    });
+  }
+  void on_tick() {
+    if (guard) {
+      const bool ok = rig_ready && stream && stream->health().since_last_s < cfg.imu_timeout_s;
+      trip = guard->poll(ok);
+    }
+    if (seq && !seq->done()) seq->tick(trip);
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_status_at > 1s) {
+      last_status_at = now;
+      const std::string s = status_line();
+      if (s != last_status) {
+        last_status = s;
+        notifier.status(s);
+      }
+    }
+  }
+  std::string status_line() const {
+    if (!rig_ready) return "waiting for the rig: " + rig_error;
+    if (seq && !seq->done()) return seq->status_line();
+    if (seq) return "idle; last " + seq->status_line();
+    return "idle";
+  }
+  void arm_watch() {
+    watch_timer.expires_after(kWatchPeriod);
+    watch_timer.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      if (seq && !seq->done() && !watchers.empty()) {
+        json ev = seq->status();
+        ev["event"] = "progress";
+        ev["stream"] = stream_json();
+        broadcast(ev);
+      }
+      arm_watch();
+    });
+  }
+  void arm_watchdog() {
+    const auto iv = notifier.watchdog_interval();
+    if (iv.count() == 0) return;
+    wd_timer.expires_after(iv / 2);
+    wd_timer.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;
+      notifier.watchdog();
+      arm_watchdog();
+    });
+  }
+  void broadcast(const json& ev) {
+    std::erase_if(watchers, [](const std::weak_ptr<Session>& w) {
+      auto s = w.lock();
+      return !s || !s->open();
+    });
+    for (auto& w : watchers)
+      if (auto s = w.lock()) s->send(ev);
+  }
+  json end_event() const {
+    return {{"event", "end"},
+            {"run", seq->id()},
+            {"state", seq->state()},
+            {"reason", seq->reason()},
+            {"steps_done", seq->steps_total() > 0 ? seq->status()["steps_done"] : json(0)},
+            {"steps", seq->steps_total()},
+            {"calibration", std::filesystem::exists(store.dir_of(seq->id()) / "calibration.json")}};
+  }
+  void on_run_end() {
+    broadcast(end_event());
+    watchers.clear();
+    notifier.status(status_line());
+  }
+
+  // ---- requests -------------------------------------------------------------
+  json stream_json() const {
+    if (!stream) return nullptr;
+    const auto h = stream->health();
+    return {{"samples", h.samples},
+            {"gaps", h.gaps},
+            {"lost", h.lost},
+            {"bad", h.bad},
+            {"rate_hz", h.rate_hz},
+            {"wall_rate_hz", h.wall_rate_hz},
+            {"time_scale", h.time_scale},
+            {"sensor_time_s", num_or_null(h.last_t_s)},
+            {"since_last_s", h.since_last_s},
+            {"latency_p50_us", h.latency_p50_us},
+            {"latency_p99_us", h.latency_p99_us},
+            {"latency_max_us", h.latency_max_us},
+            {"latency_samples", h.latency_count},
+            {"link_error", h.link_error}};
+  }
+  json rig_json() const {
+    json j = {{"ready", rig_ready}, {"error", rig_error}};
+    if (table) {
+      const auto st = table->state();
+      j["turntable"] = {
+          {"connected", st.connected},
+          {"angles_deg",
+           {st.axis[0].angle_rad / kDeg, st.axis[1].angle_rad / kDeg, st.axis[2].angle_rad / kDeg}},
+          {"estop", st.estop},
+          {"interlock_closed", st.interlock_closed},
+          {"last_error", st.last_error}};
+    }
+    if (gpio)
+      j["gpio"] = {{"spec", gpio->describe()},
+                   {"trip", std::string(drivers::safety_trip_name(trip))}};
+    j["imu"] = stream_json();
+    return j;
+  }
+
+  json handle(const json& req, const std::shared_ptr<Session>& sess) {
+    const std::string cmd = req["cmd"];
+    if (cmd == "status") {
+      json r = {{"ok", true}, {"rigd", kVersion}, {"rig", rig_json()}, {"rss_kb", resident_kb()}};
+      r["run"] = seq ? seq->status() : json(nullptr);
+      r["active"] = seq && !seq->done();
+      return r;
+    }
+    if (cmd == "start") return start(req);
+    if (cmd == "abort") {
+      if (!seq || !seq->recording()) return error_reply("no_run", "no run is being recorded");
+      std::string reason = "requested";
+      if (req.contains("reason") && req["reason"].is_string())
+        reason = "requested: " + req["reason"].get<std::string>();
+      seq->abort(reason);
+      return {{"ok", true}, {"run", seq->id()}, {"state", seq->state()}, {"reason", seq->reason()}};
+    }
+    if (cmd == "watch") {
+      if (!seq) return error_reply("no_run", "no run has been started since rigd started");
+      json r = {{"ok", true}, {"run", seq->id()}};
+      if (seq->done()) {
+        sess->send(r);
+        return end_event();
+      }
+      watchers.push_back(sess);
+      return r;
+    }
+    if (cmd == "runs") {
+      json list = json::array();
+      for (const auto& e : store.list(seq && !seq->done() ? seq->id() : ""))
+        list.push_back(e.to_json());
+      return {{"ok", true}, {"runs", list}};
+    }
+    if (cmd == "result") {
+      std::string id;
+      if (req.contains("run")) {
+        if (!req["run"].is_string()) return error_reply("bad_request", "\"run\" must be a string");
+        id = req["run"];
+      } else {
+        for (const auto& e : store.list(""))
+          if (e.has_calibration) {
+            id = e.id;
+            break;
+          }
+        if (id.empty()) return error_reply("no_result", "no run has a calibration yet");
+      }
+      if (id.find('/') != std::string::npos || id.find("..") != std::string::npos)
+        return error_reply("bad_request", "\"run\" must be a run id from \"runs\"");
+      const auto dir = store.dir_of(id);
+      const json cal = read_json_file(dir / "calibration.json");
+      if (!cal.is_object())
+        return error_reply("no_result", "run " + id + " has no calibration.json");
+      std::ifstream rep(dir / "report.txt");
+      std::stringstream ss;
+      ss << rep.rdbuf();
+      return {{"ok", true},
+              {"run", id},
+              {"outcome", read_json_file(dir / "outcome.json")},
+              {"calibration", cal},
+              {"report", ss.str()}};
+    }
+    return error_reply("unknown_cmd", "\"" + cmd +
+                                          "\" is not a command; use start, status, watch, abort, "
+                                          "runs or result");
+  }
+
+  json start(const json& req) {
+    if (!rig_ready) return error_reply("rig_not_ready", "the rig is not reachable: " + rig_error);
+    if (seq && !seq->done())
+      return error_reply("busy", "run " + seq->id() + " is in progress (" + seq->status_line() +
+                                     "); abort it or wait for it to finish");
+    PlanConfig timing = cfg.plan;
+    json opts = req.value("options", json::object());
+    if (!opts.is_object()) return error_reply("bad_request", "\"options\" must be an object");
+    for (const auto& [k, v] : opts.items()) {
+      auto positive = [&](double& out, double scale) -> bool {
+        if (!v.is_number() || !(v.get<double>() > 0) || !std::isfinite(v.get<double>()))
+          return false;
+        out = v.get<double>() * scale;
+        return true;
+      };
+      bool ok = true;
+      if (k == "align_s")
+        ok = positive(timing.align_s, 1.0);
+      else if (k == "dwell_s")
+        ok = positive(timing.dwell_s, 1.0);
+      else if (k == "rate_dps")
+        ok = positive(timing.rate_radps, kDeg);
+      else if (k == "plan") {
+        ok = v.is_string();
+        if (ok) timing.name = v.get<std::string>();
+      } else if (k == "label")
+        ok = v.is_string();
+      else
+        return error_reply("bad_request", "option \"" + k +
+                                              "\" is unknown; use align_s, dwell_s, rate_dps, "
+                                              "plan or label");
+      if (!ok)
+        return error_reply("bad_request", "option \"" + k + "\" has a bad value (" + v.dump() +
+                                              "); numbers must be > 0, plan and label strings");
+    }
+    sim::Plan plan;
+    try {
+      plan = timing.name == "equal-interval" ? sim::equal_interval_plan()
+                                             : sim::read_plan_file(timing.name);
+    } catch (const std::exception& e) {
+      return error_reply("bad_plan", e.what());
+    }
+    if (seq) seq->join();
+    const std::string id = store.new_id();
+    auto s = std::make_shared<Sequencer>(io, RigHandles{*table, *stream}, cfg, std::move(plan),
+                                         timing, id, store.dir_of(id), [this] { on_run_end(); });
+    try {
+      s->start(opts);
+    } catch (const std::exception& e) {
+      return error_reply("storage", e.what());
+    }
+    seq = s;
+    notifier.status(seq->status_line());
+    return {{"ok", true},
+            {"run", id},
+            {"dir", store.dir_of(id).string()},
+            {"steps", seq->steps_total()}};
+  }
+
+  void shutdown() {
+    spdlog::info("rigd stopping");
+    notifier.stopping();
+    stopping = true;
+    if (seq && seq->recording()) seq->abort("rigd stopping");
+    // Give the recording a moment to close, then stop the loop.
+    auto t = std::make_shared<asio::steady_timer>(io, 300ms);
+    t->async_wait([this, t](boost::system::error_code) {
+      server.close();
+      tick_timer.cancel();
+      watch_timer.cancel();
+      wd_timer.cancel();
+      io.stop();
+    });
+  }
+};
+
+Daemon::Daemon(Config cfg) : impl_(std::make_unique<Impl>(std::move(cfg))) {}
+
+Daemon::~Daemon() {
+  impl_->stopping = true;
+  if (impl_->connector.joinable()) impl_->connector.join();
+  if (impl_->seq) impl_->seq->join();
+  if (impl_->stream) impl_->stream->stop();
+}
+
+int Daemon::run() {
+  Impl& d = *impl_;
+  d.store.ensure();
+  d.open_listeners();
+  d.start_connector();
+  d.signals.async_wait([&d](boost::system::error_code ec, int) {
+    if (!ec) d.shutdown();
+  });
+  d.notifier.status("listening; connecting to the rig");
+  d.arm_tick();
+  d.arm_watch();
+  d.arm_watchdog();
+  d.io.run();
+  if (d.connector.joinable()) d.connector.join();
+  if (d.seq) d.seq->join();
+  return 0;
+}
+
+}  // namespace rig::daemon

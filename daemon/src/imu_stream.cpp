@@ -1,0 +1,304 @@
+#include "rig/daemon/imu_stream.h"
+
+#include <spdlog/spdlog.h>
+
+#include "rig/calib/alignment.h"
+#include "rig/drivers/error.h"
+
+namespace rig::daemon {
+
+using Clock = std::chrono::steady_clock;
+
+namespace {
+int64_t ns_of(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+}  // namespace
+
+double LatencyHistogram::quantile_us(double q) const {
+  const uint64_t n = count();
+  if (n == 0) return 0;
+  const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(n)));
+  uint64_t acc = 0;
+  for (int b = 0; b < kBins; ++b) {
+    acc += bins_[b].load(std::memory_order_relaxed);
+    if (acc >= target) {
+      if (b < kFine) return b + 1.0;
+      if (b < kBins - 1) return kFine + 50.0 * (b - kFine + 1);
+      return max_us();
+    }
+  }
+  return max_us();
+}
+
+ImuStream::ImuStream(drivers::ImuSource& src, double rate_hz, const Site& site)
+    : src_(src), rate_hz_(rate_hz), nav_(NavigatorConfig{site, true, true, PositionMode::fixed}) {}
+
+ImuStream::~ImuStream() {
+  stop();
+}
+
+void ImuStream::start() {
+  stopping_ = false;
+  thread_ = std::thread([this] { run(); });
+}
+
+void ImuStream::stop() {
+  stopping_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+void ImuStream::begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table) {
+  std::lock_guard lk(mb_m_);
+  mb_writer_ = std::move(w);
+  mb_table_ = table;
+  mb_begin_ = true;
+  mb_pending_ = true;
+}
+
+void ImuStream::set_step(const LiveStep& s) {
+  std::lock_guard lk(mb_m_);
+  mb_step_ = s;
+  mb_pending_ = true;
+}
+
+void ImuStream::append_step(const StepWindow& w) {
+  std::lock_guard lk(mb_m_);
+  mb_steps_.push_back(w);
+  mb_pending_ = true;
+}
+
+void ImuStream::end_recording(std::function<void(const std::string&)> done) {
+  std::lock_guard lk(mb_m_);
+  mb_end_ = std::move(done);
+  mb_pending_ = true;
+}
+
+std::string ImuStream::storage_error() const {
+  std::lock_guard lk(err_m_);
+  return storage_error_;
+}
+
+StreamHealth ImuStream::health() const {
+  StreamHealth h;
+  h.samples = samples_.load();
+  const auto c = src_.counters();
+  h.lost = c.lost;
+  h.bad = c.bad_checksum + c.incomplete + c.malformed;
+  h.gaps = gaps_.load() + c.lost;
+  h.rate_hz = rate_hz_meas_.load();
+  h.wall_rate_hz = wall_rate_hz_.load();
+  h.time_scale = time_scale_.load();
+  h.last_t_s = last_t_.load();
+  const int64_t rx = last_rx_ns_.load();
+  h.since_last_s = rx == 0 ? 1e9 : 1e-9 * static_cast<double>(ns_of(Clock::now()) - rx);
+  h.latency_p50_us = latency_.quantile_us(0.50);
+  h.latency_p99_us = latency_.quantile_us(0.99);
+  h.latency_max_us = latency_.max_us();
+  h.latency_count = latency_.count();
+  std::lock_guard lk(err_m_);
+  h.link_error = link_error_;
+  return h;
+}
+
+LiveFit ImuStream::live() const {
+  LiveFit f;
+  f.step = live_step_.load();
+  f.navigating = navigating_.load();
+  f.dwell_samples = dwell_n_.load();
+  for (int i = 0; i < 3; ++i) f.Y2[i] = y2_[i].load();
+  return f;
+}
+
+void ImuStream::take_mailbox() {
+  std::function<void(const std::string&)> end;
+  {
+    std::lock_guard lk(mb_m_);
+    mb_pending_ = false;
+    if (mb_begin_) {
+      writer_ = std::move(mb_writer_);
+      table_ = mb_table_;
+      table_polls_ = 0;
+      table_last_t_ = -std::numeric_limits<double>::infinity();
+      mb_begin_ = false;
+      latency_.reset();
+      last_flush_ = Clock::now();
+    }
+    if (mb_step_) {
+      const bool new_step = mb_step_->step != step_.step;
+      if (new_step) {
+        const double prev_dwell = step_.dwell_start_s;
+        aligned_ = false;
+        sum_dtheta_.setZero();
+        sum_dv_.setZero();
+        sum_dt_ = 0;
+        if (std::abs(mb_step_->align_start_s - prev_dwell) < 1e-9) {
+          sum_dtheta_ = dwell_dtheta_;
+          sum_dv_ = dwell_dv_;
+          sum_dt_ = dwell_dt_;
+        }
+        dwell_dtheta_.setZero();
+        dwell_dv_.setZero();
+        dwell_dt_ = 0;
+        navigating_ = false;
+        dwell_n_ = 0;
+        for (auto& y : y2_) y = kNaN;
+      }
+      step_ = *mb_step_;
+      mb_step_.reset();
+      live_step_ = step_.step;
+      fitter_.reset(step_.dwell_s);
+      next_fit_t_ = 0;
+    }
+    if (writer_)
+      for (const auto& w : mb_steps_) writer_->append_step(w);
+    mb_steps_.clear();
+    end = std::move(mb_end_);
+    mb_end_ = nullptr;
+  }
+  if (end) {
+    std::string err;
+    try {
+      if (writer_) writer_->close();
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+    writer_.reset();
+    table_ = nullptr;
+    end(err);
+  }
+}
+
+void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) noexcept {
+  const ImuSample& s = r.sample;
+  const double nominal = 1.0 / rate_hz_;
+  const double dt = std::isnan(t_prev_) ? nominal : s.t_s - t_prev_;
+  if (!std::isnan(t_prev_) && dt > 1.5 * nominal)
+    gaps_.store(gaps_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  t_prev_ = s.t_s;
+
+  if (writer_) {
+    try {
+      writer_->append_imu(s);  // into a reserved buffer: no allocation
+    } catch (const std::exception& e) {
+      note_storage_error(e.what());
+    }
+  }
+
+  // Live step: coarse alignment on the static window, then navigate and fit.
+  const double t = s.t_s;
+  if (step_.step > 0) {
+    if (!aligned_) {
+      if (t > step_.align_start_s && !(t > step_.rotate_start_s)) {
+        sum_dtheta_ += s.dtheta_b;
+        sum_dv_ += s.dv_b;
+        sum_dt_ += dt;
+      } else if (t > step_.rotate_start_s && sum_dt_ > 0) {
+        const Vec3 f_b = sum_dv_ / sum_dt_, w_b = sum_dtheta_ / sum_dt_;
+        const Vec3 up = f_b.normalized(), east = w_b.cross(f_b).normalized();
+        if (east.allFinite() && up.allFinite()) {
+          Mat3 C_bn;  // rows: E, N, U in body (body to nav)
+          C_bn.row(0) = east.transpose();
+          C_bn.row(1) = up.cross(east).transpose();
+          C_bn.row(2) = up.transpose();
+          nav_.start(C_bn);
+          aligned_ = true;
+          navigating_.store(true, std::memory_order_relaxed);
+        }
+      }
+    }
+    if (aligned_) {
+      nav_.update(s.dtheta_b, s.dv_b, dt);
+      if (t > step_.dwell_start_s) {
+        const double tau = t - step_.dwell_start_s;
+        dwell_dtheta_ += s.dtheta_b;
+        dwell_dv_ += s.dv_b;
+        dwell_dt_ += dt;
+        fitter_.add(tau, nav_.v_n());
+        dwell_n_.store(fitter_.count(), std::memory_order_relaxed);
+        if (tau >= next_fit_t_ && fitter_.count() >= 4) {
+          const DwellFit f = fitter_.solve();
+          for (int i = 0; i < 3; ++i) y2_[i].store(f.axis[i].Y2, std::memory_order_relaxed);
+          next_fit_t_ = tau + 1.0;
+        }
+      }
+    }
+  }
+
+  // Health.
+  samples_.store(samples_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  last_t_.store(t, std::memory_order_relaxed);
+  last_rx_ns_.store(ns_of(now), std::memory_order_relaxed);
+  if (std::isnan(win_t0_)) {
+    win_t0_ = t;
+    win_wall0_ = now;
+    win_n_ = 0;
+  } else {
+    ++win_n_;
+    const double span = t - win_t0_;
+    if (span >= 1.0) {
+      const double wall = std::chrono::duration<double>(now - win_wall0_).count();
+      rate_hz_meas_.store(static_cast<double>(win_n_) / span, std::memory_order_relaxed);
+      if (wall > 0) {
+        wall_rate_hz_.store(static_cast<double>(win_n_) / wall, std::memory_order_relaxed);
+        time_scale_.store(span / wall, std::memory_order_relaxed);
+      }
+      win_t0_ = t;
+      win_wall0_ = now;
+      win_n_ = 0;
+    }
+  }
+  const auto done = Clock::now();
+  latency_.add(1e-3 * static_cast<double>(ns_of(done) - ns_of(r.rx_time)));
+}
+
+void ImuStream::run() {
+  std::array<drivers::ImuReading, 256> buf{};
+  while (!stopping_.load(std::memory_order_relaxed)) {
+    if (mb_pending_.load(std::memory_order_acquire)) take_mailbox();
+    size_t n = 0;
+    try {
+      n = src_.read(buf, std::chrono::milliseconds(50));
+      if (n > 0) {
+        std::lock_guard lk(err_m_);  // once per batch
+        link_error_.clear();
+      }
+    } catch (const std::exception& e) {
+      {
+        std::lock_guard lk(err_m_);
+        if (link_error_.empty()) spdlog::error("IMU: {}", e.what());
+        link_error_ = e.what();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      continue;
+    }
+    const auto now = Clock::now();
+    for (size_t i = 0; i < n; ++i) on_sample(buf[i], now);
+    if (!writer_) continue;
+    try {
+      // Table rows, stamped with the sensor time of the newest sample.
+      if (table_ && n > 0) {
+        const drivers::TurntableState st = table_->state();
+        if (st.polls != table_polls_ && t_prev_ > table_last_t_) {
+          table_polls_ = st.polls;
+          table_last_t_ = t_prev_;
+          writer_->append_table(
+              t_prev_, Vec3(st.axis[0].angle_rad, st.axis[1].angle_rad, st.axis[2].angle_rad));
+        }
+      }
+      if (now - last_flush_ >= std::chrono::milliseconds(250)) {
+        writer_->flush();
+        last_flush_ = now;
+      }
+    } catch (const std::exception& e) {
+      note_storage_error(e.what());
+    }
+  }
+}
+
+void ImuStream::note_storage_error(const char* what) {
+  std::lock_guard lk(err_m_);
+  if (storage_error_.empty()) storage_error_ = what;
+}
+
+}  // namespace rig::daemon

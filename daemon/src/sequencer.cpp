@@ -1,0 +1,536 @@
+#include "rig/daemon/sequencer.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <boost/asio/post.hpp>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "rig/calib/report.h"
+#include "rig/calib/run_format.h"
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+#include "rig/daemon/run_store.h"
+#include "rig/daemon/version.h"
+
+namespace rig::daemon {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using drivers::Axis;
+
+std::string_view phase_name(Phase p) {
+  switch (p) {
+    case Phase::preflight:
+      return "preflight";
+    case Phase::move:
+      return "move";
+    case Phase::settle:
+      return "settle";
+    case Phase::align:
+      return "align";
+    case Phase::rotate:
+      return "rotate";
+    case Phase::dwell:
+      return "dwell";
+    case Phase::solve:
+      return "solve";
+    case Phase::done:
+      return "done";
+  }
+  return "?";
+}
+
+long resident_kb() {
+  std::ifstream in("/proc/self/statm");
+  long size = 0, rss = 0;
+  in >> size >> rss;
+  return rss * (::sysconf(_SC_PAGESIZE) / 1024);
+}
+
+std::vector<PlannedStep> plan_steps(const sim::Plan& plan, const PlanConfig& timing) {
+  std::vector<PlannedStep> out;
+  for (size_t p = 0; p < plan.positions.size(); ++p) {
+    bool first = true;
+    for (const auto& r : plan.positions[p].rotations) {
+      PlannedStep s;
+      s.position = static_cast<int>(p);
+      s.first_of_position = first;
+      first = false;
+      s.axis = r.axis;
+      s.angle_rad = r.angle_rad;
+      s.rate_radps = r.rate_radps > 0 ? r.rate_radps : timing.rate_radps;
+      s.accel_radps2 = r.accel_radps2 > 0 ? r.accel_radps2 : timing.accel_radps2;
+      out.push_back(s);
+    }
+  }
+  return out;
+}
+
+Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, sim::Plan plan,
+                     PlanConfig timing, std::string id, fs::path dir, std::function<void()> on_end)
+    : io_(io),
+      rig_(rig),
+      cfg_(cfg),
+      plan_(std::move(plan)),
+      timing_(timing),
+      id_(std::move(id)),
+      dir_(std::move(dir)),
+      on_end_(std::move(on_end)),
+      steps_(plan_steps(plan_, timing_)) {}
+
+Sequencer::~Sequencer() {
+  join();
+}
+
+void Sequencer::join() {
+  if (solver_.joinable()) solver_.join();
+}
+
+double Sequencer::sensor_now() const {
+  return rig_.stream.last_t();
+}
+
+void Sequencer::start(const json& options) {
+  options_ = options;
+  if (steps_.empty()) throw InputError("plan \"" + plan_.name + "\" has no rotations");
+  RunInfo info;
+  info.site = cfg_.site();
+  info.gravity_given = info.earth_rate_given = true;
+  info.geometry = Geometry::horizontal;
+  info.base_azimuth_rad = cfg_.base_azimuth_deg * kDeg;
+  info.imu_rate_hz = cfg_.imu_rate_hz;
+  auto writer = std::make_unique<RunWriter>(dir_, info);
+  json meta = {{"format", "rigd-run/1"},
+               {"id", id_},
+               {"started", utc_now_iso()},
+               {"rigd_version", kVersion},
+               {"plan",
+                {{"name", plan_.name},
+                 {"align_s", timing_.align_s},
+                 {"dwell_s", timing_.dwell_s},
+                 {"rate_dps", timing_.rate_radps / kDeg},
+                 {"accel_dps2", timing_.accel_radps2 / kDeg},
+                 {"move_rate_dps", timing_.move_rate_radps / kDeg},
+                 {"settle_s", timing_.settle_s}}},
+               {"steps_total", steps_.size()},
+               {"rig", {{"turntable", cfg_.turntable}, {"imu", cfg_.imu}, {"gpio", cfg_.gpio}}},
+               {"options", options}};
+  write_json_atomic(dir_ / "rigd-run.json", meta);
+  rig_.stream.begin_recording(std::move(writer), &rig_.table);
+
+  const auto st = rig_.table.state();
+  for (int a = 0; a < 3; ++a) target_[a] = st.axis[a].angle_rad;
+  const double max_rate = std::max(timing_.rate_radps, timing_.move_rate_radps);
+  auto self = shared_from_this();
+  const uint64_t gen = cmd_gen_;
+  for (Axis a : drivers::kAxes) {
+    ++pending_cmds_;
+    rig_.table.set_limits(
+        a, max_rate * 1.05, timing_.accel_radps2, [self, gen](const std::string& e) {
+          boost::asio::post(self->io_, [self, gen, e] { self->command_done(gen, e); });
+        });
+  }
+  phase_ = Phase::preflight;
+  wall0_ = preflight_wall0_ = std::chrono::steady_clock::now();
+  const auto h = rig_.stream.health();
+  preflight_samples0_ = h.samples;
+  preflight_gaps0_ = h.gaps;
+  phase_start_t_ = sensor_now();
+  spdlog::info("run {}: started ({} steps, plan {}, align {} s, dwell {} s) in {}", id_,
+               steps_.size(), plan_.name, timing_.align_s, timing_.dwell_s, dir_.string());
+}
+
+void Sequencer::command_done(uint64_t gen, const std::string& err) {
+  if (gen != cmd_gen_ || phase_ >= Phase::solve) return;
+  --pending_cmds_;
+  if (!err.empty()) {
+    abort("turntable: " + err);
+    return;
+  }
+  if (pending_cmds_ == 0) polls_after_cmd_ = rig_.table.state().polls;
+}
+
+bool Sequencer::table_settled() const {
+  const auto st = rig_.table.state();
+  if (st.polls < polls_after_cmd_ + 2) return false;
+  for (int a : moving_axes_) {
+    const auto& s = st.axis[a];
+    if (!s.in_position || s.moving) return false;
+  }
+  return true;
+}
+
+void Sequencer::check_safety(drivers::SafetyTrip trip) {
+  if (trip == drivers::SafetyTrip::estop) return abort("estop");
+  if (trip == drivers::SafetyTrip::interlock_open) return abort("interlock");
+  const auto st = rig_.table.state();
+  if (st.estop) return abort("estop");
+  if (!st.interlock_closed) return abort("interlock");
+  if (!st.connected) return abort("turntable: link lost (" + st.last_error + ")");
+  if (st.watchdog_lapsed) return abort("turntable: communication watchdog lapsed");
+  for (Axis a : drivers::kAxes) {
+    const auto& s = st[a];
+    if (s.fault || s.limit)
+      return abort("turntable fault: " + std::string(drivers::axis_name(a)) +
+                   " axis: " + (s.limit ? std::string("limit switch") : s.fault_text()));
+  }
+  const auto h = rig_.stream.health();
+  if (!h.link_error.empty()) return abort("imu dropout: " + h.link_error);
+  if (h.since_last_s > cfg_.imu_timeout_s) {
+    std::ostringstream m;
+    m.precision(3);
+    m << "imu dropout: no sample for " << h.since_last_s << " s";
+    return abort(m.str());
+  }
+  if (const auto e = rig_.stream.storage_error(); !e.empty()) return abort("storage: " + e);
+}
+
+void Sequencer::tick(drivers::SafetyTrip trip) {
+  if (phase_ >= Phase::solve) return;
+  check_safety(trip);
+  if (phase_ >= Phase::solve) return;
+  static int rss_div = 0;
+  if (++rss_div % 20 == 0) peak_rss_kb_ = std::max(peak_rss_kb_, resident_kb());
+  const double t = sensor_now();
+  if (std::isnan(t)) return;
+  if (!std::isnan(deadline_t_) && t > deadline_t_) {
+    abort("turntable: " + std::string(phase_name(phase_)) + " did not reach in-position in time");
+    return;
+  }
+  switch (phase_) {
+    case Phase::preflight: {
+      if (std::isnan(phase_start_t_)) phase_start_t_ = t;
+      if (std::isnan(run_t0_)) run_t0_ = t;
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - preflight_wall0_)
+              .count();
+      if (t - phase_start_t_ < cfg_.preflight_s || pending_cmds_ > 0) {
+        if (wall > 30.0 + cfg_.preflight_s) abort("preflight: IMU stream or turntable too slow");
+        return;
+      }
+      const auto h = rig_.stream.health();
+      const double n = static_cast<double>(h.samples - preflight_samples0_);
+      const double rate = n / (t - phase_start_t_);
+      if (std::abs(rate / cfg_.imu_rate_hz - 1.0) > 0.02) {
+        std::ostringstream m;
+        m << "preflight: IMU delivers " << rate << " samples per sensor second, expected "
+          << cfg_.imu_rate_hz << " Hz (check [rig] imu_rate_hz and the IMU)";
+        return abort(m.str());
+      }
+      if (h.gaps > preflight_gaps0_)
+        return abort("preflight: IMU stream has " + std::to_string(h.gaps - preflight_gaps0_) +
+                     " gap(s)");
+      spdlog::info("run {}: preflight passed ({:.1f} Hz, no gaps, interlocks closed)", id_, rate);
+      begin_position();
+      return;
+    }
+    case Phase::move:
+      if (pending_cmds_ == 0 && table_settled()) {
+        phase_ = Phase::settle;
+        deadline_t_ = kNaN;
+        until_t_ = t + timing_.settle_s;
+      }
+      return;
+    case Phase::settle:
+      if (t >= until_t_) {
+        phase_ = Phase::align;
+        align_start_ = t;
+        until_t_ = t + timing_.align_s;
+        rig_.stream.set_step({k_ + 1, align_start_, kNaN, kNaN, timing_.dwell_s});
+      }
+      return;
+    case Phase::align:
+      if (t >= until_t_) begin_rotation();
+      return;
+    case Phase::rotate:
+      if (pending_cmds_ == 0 && table_settled()) {
+        deadline_t_ = kNaN;
+        rotate_end_ = t + timing_.settle_s;
+        until_t_ = rotate_end_ + timing_.dwell_s;
+        phase_ = Phase::dwell;
+        rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, rotate_end_, timing_.dwell_s});
+      }
+      return;
+    case Phase::dwell:
+      if (t >= until_t_) {
+        rig_.stream.append_step(
+            StepWindow{k_ + 1, align_start_, rotate_start_, rotate_end_, until_t_});
+        const auto live = rig_.stream.live();
+        spdlog::info("run {}: step {}/{} done, live Y2 = [{:.3e} {:.3e} {:.3e}] m/s^2", id_, k_ + 1,
+                     steps_.size(), live.Y2[0], live.Y2[1], live.Y2[2]);
+        ++k_;
+        if (k_ == static_cast<int>(steps_.size())) {
+          end_run("completed", "");
+        } else if (steps_[k_].first_of_position) {
+          begin_position();
+        } else {
+          align_start_ = rotate_end_;  // this dwell is the next step's alignment window
+          begin_rotation();
+        }
+      }
+      return;
+    default:
+      return;
+  }
+}
+
+void Sequencer::begin_position() {
+  const auto& pos = plan_.positions[steps_[k_].position];
+  const auto st = rig_.table.state();
+  moving_axes_.clear();
+  auto self = shared_from_this();
+  const uint64_t gen = ++cmd_gen_;
+  pending_cmds_ = 0;
+  double longest = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (!pos.angle_rad[a]) continue;
+    // The continuous angle nearest the current one that equals the plan's.
+    const double cur = st.axis[a].angle_rad;
+    const double want =
+        *pos.angle_rad[a] + 2 * kPi * std::round((cur - *pos.angle_rad[a]) / (2 * kPi));
+    target_[a] = want;
+    moving_axes_.push_back(a);
+    longest = std::max(longest, std::abs(want - cur));
+    ++pending_cmds_;
+    rig_.table.command_position(
+        static_cast<Axis>(a), want, timing_.move_rate_radps, [self, gen](const std::string& e) {
+          boost::asio::post(self->io_, [self, gen, e] { self->command_done(gen, e); });
+        });
+  }
+  polls_after_cmd_ = st.polls;
+  phase_ = Phase::move;
+  const double t = sensor_now();
+  deadline_t_ =
+      t +
+      3.0 * (longest / timing_.move_rate_radps + timing_.move_rate_radps / timing_.accel_radps2) +
+      60.0;
+  spdlog::info("run {}: position {} ({} axes moving)", id_, steps_[k_].position + 1,
+               moving_axes_.size());
+}
+
+void Sequencer::begin_rotation() {
+  const PlannedStep& s = steps_[k_];
+  const double t = sensor_now();
+  rotate_start_ = t;
+  target_[s.axis] += s.angle_rad;
+  moving_axes_ = {s.axis};
+  auto self = shared_from_this();
+  const uint64_t gen = ++cmd_gen_;
+  pending_cmds_ = 1;
+  polls_after_cmd_ = rig_.table.state().polls;
+  rig_.table.command_position(
+      static_cast<Axis>(s.axis), target_[s.axis], s.rate_radps, [self, gen](const std::string& e) {
+        boost::asio::post(self->io_, [self, gen, e] { self->command_done(gen, e); });
+      });
+  phase_ = Phase::rotate;
+  deadline_t_ =
+      t + 3.0 * (std::abs(s.angle_rad) / s.rate_radps + s.rate_radps / s.accel_radps2) + 60.0;
+  rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, kNaN, timing_.dwell_s});
+}
+
+void Sequencer::abort(const std::string& reason) {
+  if (phase_ >= Phase::solve) return;
+  ++cmd_gen_;
+  rig_.table.stop_all({});
+  spdlog::warn("run {}: aborted in {} of step {}/{}: {}; axes stopped, data kept", id_,
+               phase_name(phase_), k_ + 1, steps_.size(), reason);
+  end_run("aborted", reason);
+}
+
+void Sequencer::end_run(const std::string& state, const std::string& reason) {
+  state_ = state;
+  reason_ = reason;
+  const Phase at = phase_;
+  phase_ = Phase::solve;
+  peak_rss_kb_ = std::max(peak_rss_kb_, resident_kb());
+  json oc = {{"state", state},
+             {"reason", reason},
+             {"ended", utc_now_iso()},
+             {"steps_done", k_},
+             {"steps_total", steps_.size()},
+             {"phase_at_end", std::string(phase_name(at))},
+             {"solve", "pending"}};
+  try {
+    write_json_atomic(dir_ / "outcome.json", oc);
+  } catch (const std::exception& e) {
+    spdlog::error("run {}: {}", id_, e.what());
+  }
+  if (state == "completed")
+    spdlog::info("run {}: all {} steps recorded; solving", id_, steps_.size());
+  auto self = shared_from_this();
+  rig_.stream.end_recording([self](const std::string& err) {
+    boost::asio::post(self->io_, [self, err] {
+      if (!err.empty()) spdlog::error("run {}: closing the recording: {}", self->id_, err);
+      self->solver_ = std::thread([self] { self->solve_worker(); });
+    });
+  });
+}
+
+void Sequencer::solve_worker() {
+  json result = {{"solve", "failed"}};
+  std::string summary;
+  try {
+    const Run run = read_run(dir_);
+    result["imu_samples"] = run.imu.size();
+    if (run.steps.empty()) throw InputError("no completed step to solve");
+    SolveOptions so;
+    so.threads = 2;
+    const auto t0 = std::chrono::steady_clock::now();
+    const SystematicResult sys = solve_systematic(run, so);
+    const double solve_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    Calibration cal;
+    cal.method = "systematic";
+    cal.parameters = sys.estimate;
+    cal.sigma = sys.sigma;
+    cal.has_sigma = true;
+    json extra = {{"run", id_},
+                  {"iterations", sys.iterations},
+                  {"converged", sys.converged},
+                  {"residual_sigma_mps2", sys.residual_sigma_mps2},
+                  {"rank", sys.rank},
+                  {"condition", sys.condition},
+                  {"steps", run.steps.size()}};
+    std::string report = "rigd run " + id_ + ": systematic calibration (" +
+                         std::to_string(run.steps.size()) + " steps, " +
+                         std::to_string(sys.iterations) + " iterations)\n" +
+                         parameter_table(sys.estimate.k, sys.sigma) + "\n";
+    try {
+      const SeparatedResult sep = solve_separated(run);
+      json p, s;
+      for (int i = 0; i < kNumParams; ++i) {
+        p[std::string(kParamNames[i])] = sep.estimate.k[i];
+        s[std::string(kParamNames[i])] = sep.sigma[i];
+      }
+      extra["separated"] = {{"format", "rig-calibration/1"},
+                            {"method", "separated"},
+                            {"parameters", p},
+                            {"sigma", s}};
+      report += "separated calibration (trusts the turntable's angles)\n" +
+                parameter_table(sep.estimate.k, sep.sigma) + "\n";
+    } catch (const std::exception& e) {
+      extra["separated"] = {{"error", e.what()}};
+      report += std::string("separated calibration: not possible: ") + e.what() + "\n";
+    }
+    write_calibration(dir_ / "calibration.json", cal, extra.dump());
+    {
+      std::ofstream o(dir_ / "report.txt");
+      o << report;
+    }
+    result["solve"] = "done";
+    result["solve_s"] = solve_s;
+  } catch (const std::exception& e) {
+    result["solve"] = "failed";
+    result["solve_error"] = e.what();
+  }
+  boost::asio::post(io_, [self = shared_from_this(), result] {
+    json oc = read_json_file(self->dir_ / "outcome.json");
+    if (!oc.is_object()) oc = json::object();
+    oc.update(result);
+    oc["peak_rss_kb"] = self->peak_rss_kb_;
+    const auto h = self->rig_.stream.health();
+    oc["stream"] = {{"samples", h.samples},
+                    {"gaps", h.gaps},
+                    {"latency_p50_us", h.latency_p50_us},
+                    {"latency_p99_us", h.latency_p99_us},
+                    {"latency_max_us", h.latency_max_us}};
+    try {
+      write_json_atomic(self->dir_ / "outcome.json", oc);
+      std::ofstream s(self->dir_ / "summary.txt");
+      s << "run " << self->id_ << ": " << self->state_
+        << (self->reason_.empty() ? "" : " (" + self->reason_ + ")") << "\n"
+        << "steps: " << self->k_ << "/" << self->steps_.size() << "\n"
+        << "solve: " << oc.value("solve", "") << " " << oc.value("solve_error", "") << "\n"
+        << "imu samples: " << h.samples << ", gaps: " << h.gaps << "\n"
+        << "receive-to-update latency: p50 " << h.latency_p50_us << " us, p99 " << h.latency_p99_us
+        << " us, max " << h.latency_max_us << " us\n"
+        << "peak resident memory while recording: " << self->peak_rss_kb_ << " kB\n";
+    } catch (const std::exception& e) {
+      spdlog::error("run {}: {}", self->id_, e.what());
+    }
+    if (oc.value("solve", "") == "done")
+      spdlog::info("run {}: calibration written to {}", self->id_,
+                   (self->dir_ / "calibration.json").string());
+    else
+      spdlog::warn("run {}: no calibration: {}", self->id_, oc.value("solve_error", ""));
+    self->phase_ = Phase::done;
+    if (self->on_end_) self->on_end_();
+  });
+}
+
+double Sequencer::eta_sensor_s() const {
+  if (phase_ >= Phase::solve) return 0;
+  const double t = sensor_now();
+  double eta = 0;
+  for (size_t i = static_cast<size_t>(k_); i < steps_.size(); ++i) {
+    const PlannedStep& s = steps_[i];
+    const double rot =
+        std::abs(s.angle_rad) / s.rate_radps + s.rate_radps / s.accel_radps2 + timing_.settle_s;
+    double step = rot + timing_.dwell_s;
+    if (s.first_of_position)
+      step += 0.5 * kPi / timing_.move_rate_radps + timing_.settle_s + timing_.align_s;
+    if (static_cast<int>(i) == k_) {
+      // Credit the part of the current step already done.
+      switch (phase_) {
+        case Phase::align:
+          step = (until_t_ - t) + rot + timing_.dwell_s;
+          break;
+        case Phase::rotate:
+          step = std::max(0.0, rot - (t - rotate_start_)) + timing_.dwell_s;
+          break;
+        case Phase::dwell:
+          step = until_t_ - t;
+          break;
+        case Phase::preflight:
+          step += cfg_.preflight_s - (t - phase_start_t_);
+          break;
+        default:
+          break;
+      }
+    }
+    eta += std::max(0.0, step);
+  }
+  return eta;
+}
+
+json Sequencer::status() const {
+  const double t = sensor_now();
+  const auto live = rig_.stream.live();
+  const auto h = rig_.stream.health();
+  const double eta = eta_sensor_s();
+  json j = {{"run", id_},
+            {"state", state_},
+            {"reason", reason_},
+            {"phase", std::string(phase_name(phase_))},
+            {"step", std::min(k_ + 1, steps_total())},
+            {"steps", steps_total()},
+            {"steps_done", k_},
+            {"sensor_time_s", std::isnan(t) ? json(nullptr) : json(t)},
+            {"elapsed_s", std::isnan(run_t0_) || std::isnan(t) ? 0.0 : t - run_t0_},
+            {"eta_s", eta},
+            {"eta_wall_s", h.time_scale > 0 ? eta / h.time_scale : eta},
+            {"peak_rss_kb", peak_rss_kb_}};
+  if (live.step == k_ + 1 && !std::isnan(live.Y2[0]))
+    j["live_y2_mps2"] = {live.Y2[0], live.Y2[1], live.Y2[2]};
+  else
+    j["live_y2_mps2"] = nullptr;
+  j["dwell_samples"] = live.step == k_ + 1 ? live.dwell_samples : 0;
+  return j;
+}
+
+std::string Sequencer::status_line() const {
+  std::ostringstream o;
+  o << "run " << id_ << ": ";
+  if (phase_ >= Phase::solve)
+    o << state_ << (reason_.empty() ? "" : " (" + reason_ + ")")
+      << (phase_ == Phase::solve ? ", solving" : "");
+  else
+    o << "step " << std::min(k_ + 1, steps_total()) << "/" << steps_total() << " "
+      << phase_name(phase_);
+  return o.str();
+}
+
+}  // namespace rig::daemon
