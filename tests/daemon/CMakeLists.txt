@@ -6,3 +6,24 @@ if(NOT TARGET rig_sim_serve)
 endif()
 add_executable(rig_hil_emulator hil_emulator.cpp)
 target_link_libraries(rig_hil_emulator PRIVATE rig_sim_serve rig_sim)
+
+rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp)
+target_link_libraries(daemon_tests PRIVATE rig_daemon)
+target_compile_definitions(daemon_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(daemon_tests rigd rigctl rig_hil_emulator)
+
+rig_add_gtest(daemon_notify_tests notify_test.cpp)
+target_link_libraries(daemon_notify_tests PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(daemon_notify_tests rigd rig_hil_emulator)
+
+# Hardware-in-loop: emulator + rigd + rigctl processes; tens of seconds each.
+add_executable(daemon_hil_tests hil_test.cpp)
+target_link_libraries(daemon_hil_tests PRIVATE rig_calib GTest::gtest GTest::gtest_main)
+target_compile_definitions(daemon_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(daemon_hil_tests rigd rigctl rig_hil_emulator)
+gtest_discover_tests(daemon_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS slow)
+
+add_test(NAME daemon_systemd_verify
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_verify.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(daemon_systemd_verify PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)

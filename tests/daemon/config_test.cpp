@@ -1,0 +1,125 @@
+// rigd configuration: every key checked, messages name the key and the fix.
+#include <gtest/gtest.h>
+
+#include "rig/calib/run_format.h"
+#include "rig/daemon/config.h"
+
+namespace rig::daemon {
+namespace {
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_config(text, "rigd.toml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, EmptyFileGivesTheDefaults) {
+  const Config c = parse_config("", "rigd.toml");
+  EXPECT_EQ(c.turntable, "modbus-tcp:127.0.0.1:1502");
+  EXPECT_EQ(c.imu, "socketcand:127.0.0.1:29536:can0");
+  EXPECT_EQ(c.gpio, "none");
+  EXPECT_DOUBLE_EQ(c.plan.align_s, 300.0);
+  EXPECT_DOUBLE_EQ(c.plan.dwell_s, 300.0);
+  EXPECT_NEAR(c.plan.rate_radps, kDeg, 1e-15);
+  EXPECT_EQ(c.storage_dir, "/var/lib/rigd/runs");
+  EXPECT_EQ(c.unix_socket, "/run/rigd/rigd.sock");
+  EXPECT_TRUE(c.tcp.empty());
+}
+
+TEST(Config, TheShippedExampleIsValid) {
+  const Config c = load_config(std::string(RIG_SOURCE_DIR) + "/systemd/rigd.toml");
+  EXPECT_EQ(c.plan.name, "equal-interval");
+  EXPECT_NEAR(c.site().latitude_rad, 45.0 * kDeg, 1e-15);
+}
+
+TEST(Config, KeysOfTheIssueAreRead) {
+  const Config c = parse_config(R"(
+[rig]
+turntable = "modbus-tcp:10.0.0.5:502"
+imu = "socketcan:can1"
+gpio = "gpiochip0:estop=17,interlock=18"
+[site]
+latitude_deg = 30.5
+height_m = 12.0
+[plan]
+name = "equal-interval"
+align_s = 60
+dwell_s = 90
+rate_dps = 2.0
+[storage]
+dir = "/tmp/x"
+[control]
+unix = "/tmp/x.sock"
+tcp = ""
+token_file = ""
+)",
+                                "rigd.toml");
+  EXPECT_EQ(c.turntable, "modbus-tcp:10.0.0.5:502");
+  EXPECT_EQ(c.imu, "socketcan:can1");
+  EXPECT_DOUBLE_EQ(c.plan.align_s, 60);
+  EXPECT_DOUBLE_EQ(c.plan.dwell_s, 90);
+  EXPECT_NEAR(c.plan.rate_radps, 2 * kDeg, 1e-15);
+  EXPECT_NEAR(c.site().latitude_rad, 30.5 * kDeg, 1e-15);
+}
+
+TEST(Config, UnknownKeyIsNamedWithTheKnownOnes) {
+  const std::string e = error_of("[plan]\nalign_s = 10\nalighn_s = 5\n");
+  EXPECT_NE(e.find("rigd.toml:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("[plan] alighn_s is not a rigd setting"), std::string::npos) << e;
+  EXPECT_NE(e.find("align_s"), std::string::npos) << e;
+}
+
+TEST(Config, UnknownSectionIsNamed) {
+  const std::string e = error_of("[plans]\nalign_s = 10\n");
+  EXPECT_NE(e.find("\"plans\" is not a rigd section"), std::string::npos) << e;
+}
+
+TEST(Config, BadValuesNameTheKeyAndTheRange) {
+  EXPECT_NE(error_of("[plan]\ndwell_s = -5\n").find("[plan] dwell_s: = -5 is out of range"),
+            std::string::npos);
+  EXPECT_NE(error_of("[plan]\ndwell_s = \"long\"\n").find("[plan] dwell_s: must be a number"),
+            std::string::npos);
+  EXPECT_NE(error_of("[site]\nlatitude_deg = 95\n").find("[site] latitude_deg"), std::string::npos);
+  EXPECT_NE(error_of("[log]\nlevel = \"loud\"\n").find("[log] level"), std::string::npos);
+  EXPECT_NE(error_of("[plan]\nname = \"nope.toml\"\n").find("[plan] name"), std::string::npos);
+  EXPECT_NE(error_of("[storage]\ndir = 5\n").find("[storage] dir: must be a string"),
+            std::string::npos);
+}
+
+TEST(Config, BadTransportStringsAreNamed) {
+  const std::string e = error_of("[rig]\nturntable = \"modbus:1.2.3.4\"\n");
+  EXPECT_NE(e.find("[rig] turntable"), std::string::npos) << e;
+  EXPECT_NE(error_of("[rig]\nimu = \"can0\"\n").find("[rig] imu"), std::string::npos);
+  EXPECT_NE(error_of("[rig]\ngpio = \"gpio17\"\n").find("[rig] gpio"), std::string::npos);
+}
+
+TEST(Config, TcpNeedsAReadableToken) {
+  EXPECT_NE(error_of("[control]\ntcp = \"127.0.0.1:7700\"\n").find("[control] token_file"),
+            std::string::npos);
+  EXPECT_NE(error_of("[control]\ntcp = \"127.0.0.1\"\ntoken_file = \"/etc/hostname\"\n")
+                .find("[control] tcp"),
+            std::string::npos);
+  EXPECT_NE(error_of("[control]\ntcp = \"127.0.0.1:7700\"\ntoken_file = \"/nonexistent\"\n")
+                .find("cannot be read"),
+            std::string::npos);
+}
+
+TEST(Config, SyntaxErrorsGiveTheLine) {
+  const std::string e = error_of("[rig]\nturntable = \n");
+  EXPECT_NE(e.find("rigd.toml:2"), std::string::npos) << e;
+}
+
+TEST(Config, HostPortSplits) {
+  std::string h;
+  unsigned short p = 0;
+  split_host_port("[::1]:7700", "tcp", h, p);
+  EXPECT_EQ(h, "::1");
+  EXPECT_EQ(p, 7700);
+  EXPECT_THROW(split_host_port("localhost:99999", "tcp", h, p), InputError);
+}
+
+}  // namespace
+}  // namespace rig::daemon
