@@ -150,8 +150,10 @@ void ImuStream::take_mailbox() {
       fitter_.reset(step_.dwell_s);
       next_fit_t_ = 0;
     }
-    if (writer_)
+    if (writer_ && !mb_steps_.empty()) {
       for (const auto& w : mb_steps_) writer_->append_step(w);
+      writer_->flush();  // a step is worth a write of its own
+    }
     mb_steps_.clear();
     end = std::move(mb_end_);
     mb_end_ = nullptr;

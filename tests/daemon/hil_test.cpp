@@ -137,6 +137,7 @@ TEST(Hil, KillNineThenRestartListsInterrupted) {
   ASSERT_EQ(rc, 0) << out;
   ASSERT_TRUE(rig.wait_run([](const json& r) { return r.value("steps_done", 0) >= 3; }));
   const json st = rig.request({{"cmd", "status"}});
+  const int steps_seen = st["run"]["steps_done"];
   const double t_seen = st["run"]["sensor_time_s"];
   const double scale = st["rig"]["imu"]["time_scale"];
   rig.rigd->signal(SIGKILL);
@@ -147,7 +148,8 @@ TEST(Hil, KillNineThenRestartListsInterrupted) {
   ASSERT_FALSE(rec.imu.empty());
   // Flushed at least every second (wall): at most `scale` sensor seconds lost.
   EXPECT_GT(rec.imu.back().t_s, t_seen - 1.0 * scale);
-  EXPECT_GE(rec.steps.size(), 3u);
+  // A step row is flushed as it is written; the newest may still be in flight.
+  EXPECT_GE(static_cast<int>(rec.steps.size()), steps_seen - 1);
 
   rig.start_rigd({}, "rigd2.log");
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
@@ -166,8 +168,9 @@ TEST(Hil, EstopMidRotationAborts) {
   rig.start_emulator();
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
-  Process watch({bin("rigctl"), "--socket", rig.socket().string(), "start", "--watch"},
-                rig.dir / "watch.out");
+  Process watch(
+      {bin("rigctl"), "--socket", rig.socket().string(), "start", "--rate", "0.5", "--watch"},
+      rig.dir / "watch.out");
   ASSERT_TRUE(rig.wait_run([](const json& r) {
     return r.value("phase", "") == "rotate" && r.value("steps_done", 0) >= 1;
   }));
