@@ -9,6 +9,10 @@ else()
   target_link_libraries(rig_sim INTERFACE rig_calib)
 endif()
 
+# rig_sim_serve (`rigsim serve`) links rig_drivers / rig_proto, defined after
+# sim/ in the top-level list: CMake resolves target names at generate time.
+add_subdirectory(serve)
+
 add_executable(rigsim tools/rigsim_main.cpp)
-target_link_libraries(rigsim PRIVATE rig_sim CLI11::CLI11)
+target_link_libraries(rigsim PRIVATE rig_sim rig_sim_serve CLI11::CLI11)
 install(TARGETS rigsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

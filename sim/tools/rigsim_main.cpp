@@ -1,5 +1,6 @@
 // rigsim: turntable and IMU emulator. `rigsim record` writes a rig-run/1
-// directory and truth.json; see sim/README.md.
+// directory and truth.json; `rigsim serve` runs the emulated rig on the real
+// wires (Modbus turntable, IMU on CAN); see sim/README.md.
 #include <chrono>
 #include <cstdio>
 #include <optional>
@@ -8,6 +9,7 @@
 #include "rig/calib/cli_util.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
+#include "rig/sim/serve/serve.h"
 
 namespace {
 
@@ -93,8 +95,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-90.0, 90.0));
   rec->add_flag("--no-noise", o.no_noise, "no IMU white noise and no bias instability");
   rec->add_flag("--wrap-angles", o.wrap_angles, "write table angles wrapped to [0, 360)");
+  auto serve = rig::sim::serve::add_serve_command(app);
   return rig::run_tool(app, argc, argv, [&] {
     if (rec->parsed()) return record(o);
+    if (serve.sub->parsed()) return serve.run();
     std::puts(app.help().c_str());
     return rig::kExitOk;
   });

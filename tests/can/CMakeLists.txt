@@ -2,15 +2,8 @@
 # sockets on vcan0; run_vcan_qemu.sh boots Debian's kernel in qemu (this
 # machine has no AF_CAN), creates vcan0 and runs vcan_test with candump as
 # the peer. The script exits 77 (skipped) only where qemu cannot start.
-if(TARGET rig_sim_serve)
-  add_executable(vcan_test vcan_test.cpp)
-  target_link_libraries(vcan_test PRIVATE rig_sim_serve)
-else()
-  # sim/serve is not added to the build yet: take the publisher's source.
-  add_executable(vcan_test vcan_test.cpp ${CMAKE_SOURCE_DIR}/sim/serve/src/imu_publisher.cpp)
-  target_include_directories(vcan_test PRIVATE ${CMAKE_SOURCE_DIR}/sim/serve/include)
-  target_link_libraries(vcan_test PRIVATE rig_drivers)
-endif()
+add_executable(vcan_test vcan_test.cpp)
+target_link_libraries(vcan_test PRIVATE rig_sim_serve)
 # The same check on the in-process bus: no kernel CAN needed.
 add_test(NAME vcan_test_virtual_bus
          COMMAND vcan_test --tx virtual:vcan-test --rx virtual:vcan-test --time-scale 0)

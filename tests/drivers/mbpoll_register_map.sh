@@ -2,9 +2,9 @@
 # Independent client: mbpoll reads the emulator's register map over
 # loopback TCP (identification, word-order probe, an axis' status).
 set -euo pipefail
-fixture=$1
+rigsim=$1
 port=$((20000 + ($$ * 17) % 30000))
-"$fixture" serve --modbus "modbus-tcp:127.0.0.1:$port" --imu "virtual:mbpoll" --time-scale 1 --duration 30 &
+"$rigsim" serve --modbus "modbus-tcp:127.0.0.1:$port" --imu "virtual:mbpoll" --time-scale 1 --duration 30 &
 pid=$!
 trap 'kill $pid 2>/dev/null; wait $pid 2>/dev/null || true' EXIT
 for i in $(seq 50); do
