@@ -16,6 +16,7 @@
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/drivers/safety.h"
 #include "rig/proto/modbus_map.h"
+#include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/modbus_slave.h"
 #include "test_util.h"
 
@@ -24,16 +25,17 @@ using namespace std::chrono_literals;
 using rig::kArcsec;
 using rig::kDeg;
 using rig::sim::serve::ModbusSlave;
-using rig::sim::serve::SimpleTable;
+using rig::sim::serve::SimTable;
 using rig::test::test_port;
 using rig::test::wait_for;
 
 namespace {
 constexpr double kTimeScale = 20.0;
 
-/// The emulated table served on loopback (or a given transport).
+/// The emulated table (rig::sim::Turntable, default configuration) served
+/// on loopback (or a given transport).
 struct Rig {
-  SimpleTable table;
+  SimTable table{rig::sim::TurntableConfig{}, 1};
   std::mutex m;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   std::string spec;

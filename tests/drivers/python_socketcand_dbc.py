@@ -3,11 +3,11 @@
 emulator's IMU frames; they are decoded from the signal definitions in
 proto/imu.dbc (parsed here by hand: Debian has no cantools), and checked
 for a consistent counter, clock, CRC and a gravity-sized dv_z.
-Usage: python_socketcand_dbc.py FIXTURE DBC"""
+Usage: python_socketcand_dbc.py RIGSIM DBC"""
 import os, re, subprocess, sys, time
 import can
 
-fixture, dbc_path = sys.argv[1], sys.argv[2]
+rigsim, dbc_path = sys.argv[1], sys.argv[2]
 port = 20000 + (os.getpid() * 13) % 30000
 
 # ---- DBC: BO_ id name: len node / SG_ name : start|len@1(+|-) (factor,offset) ----
@@ -41,7 +41,7 @@ def crc8(b):
             c = ((c << 1) ^ 0x07) & 0xFF if c & 0x80 else (c << 1) & 0xFF
     return c
 
-srv = subprocess.Popen([fixture, "serve", "--modbus", f"modbus-tcp:127.0.0.1:{port+1}",
+srv = subprocess.Popen([rigsim, "serve", "--modbus", f"modbus-tcp:127.0.0.1:{port+1}",
                         "--imu", f"socketcand:127.0.0.1:{port}:can0", "--imu-rate", "200",
                         "--time-scale", "10", "--duration", "30"])
 try:
@@ -82,7 +82,9 @@ try:
         assert (b["counter"] - a["counter"]) % 65536 == 1, (a["counter"], b["counter"])
         assert abs((b["time_us"] - a["time_us"]) - 5000) <= 1, (a["time_us"], b["time_us"])
     dvz = sum(s["dv_z"] for s in samples) / len(samples) * 200.0
-    assert abs(dvz - 9.80665) < 0.01, dvz  # level table: specific force = +g up
+    # level table: specific force = +g up (the paper site's 9.8 m/s^2, through
+    # the IMU's true scale factor and bias errors: a few 1e-3 m/s^2)
+    assert abs(dvz - 9.8) < 0.02, dvz
     assert health >= 1
     print(f"python-can socketcand: {len(samples)} samples decoded per imu.dbc, f_z = {dvz:.5f} m/s^2")
 finally:

@@ -1,5 +1,6 @@
 #include "rig/sim/serve/imu_publisher.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
@@ -26,26 +27,32 @@ void ImuPublisher::stop() {
 }
 
 void ImuPublisher::run() {
-  using clock = std::chrono::steady_clock;
-  const double dt = 1.0 / opt_.rate_hz;
-  const auto wall0 = clock::now();
+  using clock = Pacer::Clock;
+  Pacer own(opt_.time_scale);
+  own.start(opt_.t0_s);
+  const Pacer& pacer = opt_.pacer ? *opt_.pacer : own;
+  const bool paced = pacer.time_scale() > 0;
   const uint64_t health_every = std::max<uint64_t>(1, static_cast<uint64_t>(opt_.rate_hz / 10));
   imu::Quantizer q;
   std::vector<proto::CanFrame> batch;
   batch.reserve(1024);
   uint8_t latched = 0;
+  double max_lag = 0;
   for (uint64_t k = 1; !stopping_; ++k) {
-    const double t = opt_.t0_s + static_cast<double>(k) * dt;
-    if (opt_.time_scale > 0) {
-      const auto due =
-          wall0 + std::chrono::duration_cast<clock::duration>(
-                      std::chrono::duration<double>((t - opt_.t0_s) / opt_.time_scale));
-      if (due > clock::now()) {
+    // Sensor time k / rate: exact for the rates in use, no accumulated error.
+    const double t = opt_.t0_s + static_cast<double>(k) / opt_.rate_hz;
+    if (paced) {
+      const auto due = pacer.due(t);
+      const auto now = clock::now();
+      if (due > now) {
         if (!batch.empty()) {
           bus_.send(batch);
           batch.clear();
         }
         std::this_thread::sleep_until(due);
+      } else if (k > 100) {
+        max_lag = std::max(max_lag, std::chrono::duration<double>(now - due).count());
+        max_lag_ = max_lag;
       }
     }
     const ImuIncrement inc = producer_(t);

@@ -1,22 +1,33 @@
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <optional>
 #include <thread>
 
 #include "rig/calib/cli_util.h"
-#include "rig/calib/rotation.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/units.h"
+#include "rig/sim/pacer.h"
+#include "rig/sim/record.h"
+#include "rig/sim/scenario.h"
 #include "rig/sim/serve/can_server.h"
+#include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/modbus_slave.h"
 #include "rig/sim/serve/serve.h"
 
 namespace rig::sim::serve {
 
 namespace {
-volatile std::sig_atomic_t g_stop = 0;
+volatile std::sig_atomic_t g_stop = 0, g_estop = 0, g_interlock_open = 0;
 void on_signal(int) {
   g_stop = 1;
+}
+void on_usr1(int) {
+  g_estop = 1;
+}
+void on_usr2(int) {
+  g_interlock_open = 1;
 }
 
 struct ServeArgs {
@@ -25,121 +36,135 @@ struct ServeArgs {
   std::string modbus = "modbus-tcp:127.0.0.1:1502";
   std::string imu = "socketcand:127.0.0.1:29536:can0";
   double time_scale = 1.0;
-  double imu_rate_hz = 200.0;
-  double latitude_deg = 45.0;
+  std::optional<double> imu_rate_hz;
+  std::optional<double> latitude_deg;
   std::string word_order = "high-first";
   std::string truth_out;
   double duration_s = 0.0;
 };
 
 int run_serve(const ServeArgs& a) {
+  // Handlers first: a SIGTERM during start-up is a clean stop too.
+  g_stop = 0;
+  g_estop = 0;
+  g_interlock_open = 0;
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGUSR1, on_usr1);
+  std::signal(SIGUSR2, on_usr2);
   const auto order = proto::parse_word_order(a.word_order);
   if (!order)
     throw InputError("--word-order \"" + a.word_order + "\": use high-first or low-first");
-  if (a.scenario != "paper")
-    throw InputError("--scenario \"" + a.scenario + "\": only \"paper\" is served for now");
-  if (!(a.imu_rate_hz > 0 && a.imu_rate_hz <= 10000))
-    throw InputError("--imu-rate must be in (0, 10000] Hz");
+  if (!(a.time_scale >= 0) || !std::isfinite(a.time_scale))
+    throw InputError("--time-scale must be >= 0 (1 = real time, 0 = as fast as possible)");
+  if (!(a.duration_s >= 0)) throw InputError("--duration-s must be >= 0 (0 = until SIGTERM)");
+  Scenario s = load_scenario(a.scenario);
+  if (a.imu_rate_hz) s.imu_rate_hz = *a.imu_rate_hz;
+  if (a.latitude_deg) s.site.latitude_rad = *a.latitude_deg * kDeg;
+  validate(s, "scenario " + a.scenario + " with the command-line options");
   const auto tt_spec = drivers::parse_turntable_spec(a.modbus);
-  auto bus = open_can_server(a.imu);
+  if (!a.truth_out.empty()) write_calibration(a.truth_out, truth_calibration(s));
 
-  SimpleTable table;
+  // The emulated rig, at rest at zero angles at simulated time 0.
+  SimTable table(turntable_config(s), serve_sub_seed(a.seed, 1));
   std::mutex table_mutex;
-  const auto wall0 = std::chrono::steady_clock::now();
-  auto sim_now = [&]() {
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    return a.time_scale > 0 ? wall * a.time_scale : wall;
-  };
+  // One simulated clock for the table and the IMU. Unpaced (0), the IMU
+  // stream drives it: the table answers at the time of the latest sample.
+  Pacer pacer(a.time_scale);
+  pacer.start(0.0);
+  const bool paced = pacer.time_scale() > 0;
+  auto sim_now = [&pacer, &table, paced] { return paced ? pacer.sim_now() : table.now_s(); };
+
+  auto bus = open_can_server(a.imu);
   ModbusSlave slave(table, table_mutex, sim_now, tt_spec, {*order, 1});
   slave.start();
   PublisherOptions po;
-  po.rate_hz = a.imu_rate_hz;
+  po.rate_hz = s.imu_rate_hz;
   po.time_scale = a.time_scale;
-  ImuPublisher pub(*bus, perfect_imu_on(table, table_mutex, a.latitude_deg * kDeg, a.imu_rate_hz),
-                   po);
+  po.pacer = &pacer;
+  if (a.duration_s > 0)
+    po.max_samples = static_cast<uint64_t>(std::ceil(a.duration_s * po.rate_hz));
+  ImuPublisher pub(*bus, emulated_imu_on(table, table_mutex, s, serve_sub_seed(a.seed, 2)), po);
+  const auto wall0 = std::chrono::steady_clock::now();
   pub.start();
-  if (!a.truth_out.empty()) {
-    Calibration truth;
-    truth.method = "truth";
-    write_calibration(a.truth_out, truth);
-  }
-  std::signal(SIGTERM, on_signal);
-  std::signal(SIGINT, on_signal);
-  std::fprintf(stderr, "rigsim serve: turntable on %s, IMU %.0f Hz on %s, time scale %g\n",
-               a.modbus.c_str(), a.imu_rate_hz, a.imu.c_str(), a.time_scale);
-  while (!g_stop) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    if (a.duration_s > 0 && pub.sim_time_s() >= a.duration_s) break;
+  std::fprintf(stderr,
+               "rigsim serve: scenario %s, seed %llu: turntable on %s, IMU %.0f Hz on %s, "
+               "time scale %g\n",
+               s.name.c_str(), static_cast<unsigned long long>(a.seed), a.modbus.c_str(),
+               s.imu_rate_hz, a.imu.c_str(), a.time_scale);
+  bool estop = false, interlock_open = false;
+  while (!g_stop && !pub.done()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    // The table's own inputs, for safety tests: SIGUSR1 asserts the e-stop,
+    // SIGUSR2 opens the door interlock (both latch until restart).
+    if (g_estop && !estop) {
+      estop = true;
+      std::lock_guard lk(table_mutex);
+      table.set_estop(true);
+      std::fprintf(stderr, "rigsim serve: e-stop asserted (SIGUSR1)\n");
+    }
+    if (g_interlock_open && !interlock_open) {
+      interlock_open = true;
+      std::lock_guard lk(table_mutex);
+      table.set_interlock(false);
+      std::fprintf(stderr, "rigsim serve: interlock opened (SIGUSR2)\n");
+    }
   }
   pub.stop();
   slave.stop();
-  std::fprintf(stderr, "rigsim serve: stopped after %llu IMU samples, %llu Modbus requests\n",
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  std::fprintf(stderr,
+               "rigsim serve: stopped at %.3f s simulated after %.3f s wall (%.1fx): %llu IMU "
+               "samples (%.0f/s, max lag %.1f ms), %llu Modbus requests\n",
+               pub.sim_time_s(), wall, wall > 0 ? pub.sim_time_s() / wall : 0.0,
                static_cast<unsigned long long>(pub.samples_sent()),
-               static_cast<unsigned long long>(slave.requests()));
+               wall > 0 ? static_cast<double>(pub.samples_sent()) / wall : 0.0,
+               pub.max_lag_s() * 1e3, static_cast<unsigned long long>(slave.requests()));
   return kExitOk;
 }
 }  // namespace
 
-ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_rad,
-                           double rate_hz) {
-  struct State {
-    bool first = true;
-    Mat3 C_prev = Mat3::Identity();
-  };
-  auto st = std::make_shared<State>();
-  const Vec3 w_ie_n(0.0, kEarthRateWgs84 * std::cos(latitude_rad),
-                    kEarthRateWgs84 * std::sin(latitude_rad));
-  const Vec3 f_n(0.0, 0.0, kStandardGravity);
-  const double dt = 1.0 / rate_hz;
-  return [&table, &m, st, w_ie_n, f_n, dt](double t_s) {
-    std::array<double, 3> ang;
-    {
-      std::lock_guard lk(m);
-      if (t_s > table.now_s()) table.advance_to(t_s);
-      ang = table.true_angles_rad();
-    }
-    const Mat3 C = table_C_bn(Geometry::horizontal, 0.0, ang[0], ang[1], ang[2]);
-    if (st->first) {
-      st->C_prev = C;
-      st->first = false;
-    }
-    // Table rotation over the interval (body), plus Earth rate seen in body.
-    const Vec3 dth = rotvec_from_dcm(st->C_prev.transpose() * C) + C.transpose() * w_ie_n * dt;
-    const Mat3 C_mid =
-        quat_from_rotvec(0.5 * rotvec_from_dcm(st->C_prev.transpose() * C)).toRotationMatrix();
-    const Vec3 dv = (st->C_prev * C_mid).transpose() * f_n * dt;
-    st->C_prev = C;
-    ImuIncrement inc;
-    inc.t_s = t_s;
-    for (int i = 0; i < 3; ++i) {
-      inc.dtheta_rad[i] = dth[i];
-      inc.dv_mps[i] = dv[i];
-    }
-    return inc;
-  };
-}
-
 ServeCommand add_serve_command(CLI::App& app) {
   auto args = std::make_shared<ServeArgs>();
-  auto* sub =
-      app.add_subcommand("serve", "emulated rig on the wires: Modbus turntable, IMU on CAN");
-  sub->add_option("--scenario", args->scenario, "scenario name")->capture_default_str();
-  sub->add_option("--seed", args->seed, "random seed")->capture_default_str();
-  sub->add_option("--modbus", args->modbus, "modbus-tcp:HOST:PORT or modbus-rtu:DEVICE:BAUD:8N1")
+  auto* sub = app.add_subcommand(
+      "serve",
+      "Run the emulated rig on the real wires: the turntable answers the Modbus register map "
+      "(proto/modbus-turntable.md), the IMU streams rig-imu-can/1 frames (proto/imu-can.md) at "
+      "its rate in simulated time. Runs until SIGTERM/SIGINT (exit 0) or --duration-s; SIGUSR1 "
+      "asserts the table's e-stop, SIGUSR2 opens its interlock.");
+  sub->add_option("--scenario", args->scenario,
+                  "\"paper\" (built-in) or a scenario TOML file: site, turntable limits and "
+                  "stop errors, IMU rate, true errors and noise")
       ->capture_default_str();
-  sub->add_option("--imu", args->imu, "socketcand:HOST:PORT:BUS, socketcan:IFACE or virtual:NAME")
+  sub->add_option("--seed", args->seed, "random seed (table stop errors, IMU noise)")
       ->capture_default_str();
-  sub->add_option("--time-scale", args->time_scale, "simulated seconds per wall second")
+  sub->add_option("--turntable,--modbus", args->modbus,
+                  "turntable transport: modbus-tcp:HOST:PORT (listen) or "
+                  "modbus-rtu:DEVICE:BAUD:8N1 (e.g. one end of a pty pair)")
       ->capture_default_str();
-  sub->add_option("--imu-rate", args->imu_rate_hz, "IMU sample rate (Hz)")->capture_default_str();
-  sub->add_option("--latitude", args->latitude_deg, "site latitude (deg)")->capture_default_str();
+  sub->add_option("--imu", args->imu,
+                  "IMU transport: socketcand:HOST:PORT:BUS (a socketcand server), "
+                  "socketcan:IFACE or virtual:NAME")
+      ->capture_default_str();
+  sub->add_option("--time-scale", args->time_scale,
+                  "simulated seconds per wall second: 1 real time, N faster, 0 as fast as "
+                  "possible (the IMU stream drives the clock)")
+      ->capture_default_str();
+  sub->add_option("--imu-rate,--imu-rate-hz", args->imu_rate_hz,
+                  "IMU sample rate (Hz, 50..2000), overriding the scenario's");
+  sub->add_option("--latitude,--latitude-deg", args->latitude_deg,
+                  "site latitude (deg), overriding the scenario's")
+      ->check(CLI::Range(-90.0, 90.0));
   sub->add_option("--word-order", args->word_order,
                   "Modbus 32-bit word order: high-first|low-first")
       ->capture_default_str();
-  sub->add_option("--truth-out", args->truth_out, "write the true IMU errors (rig-calibration/1)");
-  sub->add_option("--duration", args->duration_s,
-                  "stop after this much simulated time (s); 0 = SIGTERM");
+  sub->add_option("--truth-out", args->truth_out,
+                  "write the scenario's true IMU errors here (rig-calibration/1, method "
+                  "\"truth\") before serving");
+  sub->add_option("--duration-s,--duration", args->duration_s,
+                  "stop after this much simulated time (s); 0 = until SIGTERM/SIGINT")
+      ->capture_default_str();
   return {sub, [args] { return run_serve(*args); }};
 }
 

@@ -1,5 +1,6 @@
 // Streams an emulated IMU onto a CAN transport as rig-imu-can/1 frames at
-// its sample rate in simulated time, paced against the wall clock.
+// its sample rate in simulated time, paced against the wall clock
+// (rig::sim::Pacer: its own, or one shared with the turntable's clock).
 #pragma once
 
 #include <array>
@@ -8,6 +9,7 @@
 #include <thread>
 
 #include "rig/drivers/can_transport.h"
+#include "rig/sim/pacer.h"
 
 namespace rig::sim::serve {
 
@@ -29,6 +31,9 @@ struct PublisherOptions {
   double temperature_c = 25.0;
   double t0_s = 0.0;         ///< simulated time of the first interval's start (s)
   uint64_t max_samples = 0;  ///< stop after this many (0 = until stop())
+  /// Shared simulated clock (already started); null: the publisher paces
+  /// itself with Pacer(time_scale) anchored at t0_s when its thread starts.
+  const Pacer* pacer = nullptr;
 };
 
 class ImuPublisher {
@@ -42,6 +47,9 @@ class ImuPublisher {
   uint64_t samples_sent() const { return sent_.load(); }
   /// Simulated time of the last sample sent (s).
   double sim_time_s() const { return t_.load(); }
+  /// Largest wall-clock lateness of a sample behind its due time (s),
+  /// ignoring the first 100 samples (start-up); 0 when unpaced.
+  double max_lag_s() const { return max_lag_.load(); }
 
  private:
   void run();
@@ -52,6 +60,7 @@ class ImuPublisher {
   std::atomic<bool> stopping_{false}, done_{false};
   std::atomic<uint64_t> sent_{0};
   std::atomic<double> t_{0};
+  std::atomic<double> max_lag_{0};
 };
 
 }  // namespace rig::sim::serve

@@ -1,11 +1,11 @@
-// `rigsim serve`: the emulated rig on the real wires. Until the full
-// emulator engine is wired in, the table is SimpleTable and the IMU is a
-// perfect (error-free) IMU on that table at 45 deg N; both sit behind
-// TableBackend / ImuProducer so rig::sim's models drop in.
+// `rigsim serve`: the emulated rig on the real wires. The turntable is
+// rig::sim::Turntable behind the Modbus slave (SimTable), the IMU is the
+// scenario's (true errors, noise) integrated exactly over the table's
+// timeline (emulated_imu_on), both on one simulated clock (rig::sim::Pacer
+// at --time-scale). See sim/README.md "rigsim serve".
 #pragma once
 
 #include <CLI/CLI.hpp>
-#include <array>
 #include <functional>
 #include <mutex>
 
@@ -23,9 +23,10 @@ struct ServeCommand {
 /// Adds the `serve` subcommand to rigsim.
 ServeCommand add_serve_command(CLI::App& app);
 
-/// A perfect IMU strapped to the table's inner axis: Earth rate and gravity
-/// at `latitude_rad` through the table attitude (horizontal geometry),
-/// plus the table's own rotation. Locks `m` around table access.
+/// Stand-in (before emulated_imu_on): a perfect IMU strapped to the table's
+/// inner axis: Earth rate and gravity at `latitude_rad` through the table
+/// attitude (horizontal geometry), plus the table's own rotation sampled at
+/// the sample ends. Locks `m` around table access.
 ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_rad, double rate_hz);
 
 }  // namespace rig::sim::serve

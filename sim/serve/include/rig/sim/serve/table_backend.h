@@ -1,6 +1,6 @@
-// What the Modbus slave needs from an emulated turntable. SimpleTable is a
-// stand-in kinematic model (trapezoidal rate and acceleration limits); the
-// full emulator (rig::sim::Turntable) plugs in through the same interface.
+// What the Modbus slave needs from an emulated turntable. SimTable
+// (emulated_rig.h) puts the full emulator (rig::sim::Turntable) behind it;
+// SimpleTable is the earlier stand-in kinematic model.
 // Not thread-safe: the owner serialises calls (ModbusSlave holds its mutex).
 #pragma once
 
@@ -47,7 +47,8 @@ class TableBackend {
 };
 
 /// Stand-in three-axis table: rate-limited, acceleration-limited axes,
-/// integrated in 1 ms steps.
+/// integrated in 1 ms steps, no history. `rigsim serve` runs SimTable
+/// (emulated_rig.h); this stays for tools built on it before (tests/daemon).
 class SimpleTable final : public TableBackend {
  public:
   SimpleTable();
