@@ -77,6 +77,20 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
 
   Vec3 blk_th = Vec3::Zero(), blk_dv = Vec3::Zero();
   double blk_dt = 0;
+  // Per block, what the backward (adjoint) pass for the noise model needs.
+  struct Block {
+    double t0, t1;
+    Mat3 C;  // mid-block attitude
+    Mat3 F;  // [f_n x]
+    bool fit_point;
+  };
+  std::vector<Block> blocks;
+  blocks.reserve(static_cast<size_t>((run.imu[rd.end - 1].t_s - prev_t(ra.end)) / opt.block_s) + 4);
+  double blk_t0 = prev_t(std::min(ra.end, rd.begin));
+  // Welford scatter of the dwell's compensated increments.
+  Vec3 mean_th = Vec3::Zero(), mean_dv = Vec3::Zero(), m2_th = Vec3::Zero(), m2_dv = Vec3::Zero();
+  int n_sc = 0;
+  double sum_dt = 0;
   Mat3 C_blk_start = nav.C_bn();
   bool dwell_started = false;
 
@@ -97,6 +111,15 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
         dwell_started = true;
       }
       vfit.add(s.t_s - t0, nav.v_n());
+      if (i >= rd.begin) {
+        ++n_sc;
+        sum_dt += dt;
+        const Vec3 d1 = th - mean_th, d2 = dv - mean_dv;
+        mean_th += d1 / n_sc;
+        mean_dv += d2 / n_sc;
+        m2_th += d1.cwiseProduct(th - mean_th);
+        m2_dv += d2.cwiseProduct(dv - mean_dv);
+      }
     }
     blk_th += th;
     blk_dv += dv;
@@ -115,6 +138,8 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
       S_v += blk_dt * (F * S_phi_mid + C_mid * J.bottomRows<3>() - 2.0 * W * S_v);
       S_phi = S_phi_new;
       if (in_dwell) sfit.add(s.t_s - t0, S_v);
+      blocks.push_back(Block{blk_t0, s.t_s, C_mid, F, in_dwell});
+      blk_t0 = s.t_s;
       blk_th.setZero();
       blk_dv.setZero();
       blk_dt = 0;
@@ -123,6 +148,48 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
   }
   out.fit = vfit.solve();
   out.Phi = sfit.slope_sensitivity();
+  if (n_sc > 1) {
+    out.scatter.n = n_sc;
+    out.scatter.dt_s = sum_dt / n_sc;
+    out.scatter.var_dtheta = m2_th / (n_sc - 1);
+    out.scatter.var_dv = m2_dv / (n_sc - 1);
+  }
+
+  // 4. Noise model: the adjoint of the block recursion
+  //      x_b = A_b x_{b-1} + B_b u_b,  x = [phi; dv],  u = [dtheta; dv] errors,
+  //    run backwards from the fit's slope functional, gives each block's
+  //    influence G_b = lambda_b^T B_b on Y2; the alignment's on phi_0.
+  const Eigen::RowVector3d slope_row = sfit.slope_weights_row();
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Mat6x3 = Eigen::Matrix<double, 6, 3>;
+  Mat6x3 lambda = Mat6x3::Zero();
+  out.noise.resize(blocks.size() + 1);
+  const Mat3 I3 = Mat3::Identity();
+  for (size_t b = blocks.size(); b-- > 0;) {
+    const Block& k = blocks[b];
+    const double d = k.t1 - k.t0;
+    if (k.fit_point) {
+      const double tau = (k.t1 - t0) / T;
+      const double wgt = slope_row.dot(Eigen::Vector3d(1.0, tau, tau * tau));
+      lambda.bottomRows<3>() += wgt * I3;
+    }
+    Mat6 A = Mat6::Zero();
+    Eigen::Matrix<double, 6, 6> B = Eigen::Matrix<double, 6, 6>::Zero();
+    A.topLeftCorner<3, 3>() = I3 - d * W;
+    A.bottomLeftCorner<3, 3>() = d * k.F * (I3 - 0.5 * d * W);
+    A.bottomRightCorner<3, 3>() = I3 - 2.0 * d * W;
+    B.topLeftCorner<3, 3>() = -k.C;
+    B.bottomLeftCorner<3, 3>() = -0.5 * d * k.F * k.C;
+    B.bottomRightCorner<3, 3>() = k.C;
+    out.noise[b + 1] = NoiseInfluence{k.t0, k.t1, lambda.transpose() * B};
+    lambda = A.transpose() * lambda;
+  }
+  const AlignmentErrorMaps maps = alignment_error_maps(out.alignment, site);
+  Eigen::Matrix<double, 3, 6> M;
+  M << maps.M_w, maps.M_f;
+  const double Ta = out.alignment.duration_s;
+  out.noise[0] = NoiseInfluence{prev_t(ra.begin), run.imu[ra.end - 1].t_s,
+                                lambda.topRows<3>().transpose() * M / Ta};
   return out;
 }
 

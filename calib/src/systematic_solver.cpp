@@ -6,6 +6,10 @@
 #include <exception>
 #include <thread>
 
+#include <Eigen/Cholesky>
+
+#include "rig/calib/noise_model.h"
+
 namespace rig {
 
 std::vector<std::string> param_names() {
@@ -59,7 +63,31 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
     Eigen::MatrixXd Phi;
     Eigen::VectorXd Y2;
     stack_observations(steps, Phi, Y2);
-    const LeastSquaresResult ls = solve_least_squares(Phi, Y2);
+    // Generalised least squares with the noise model's Cov(Y2): whiten
+    // with its Cholesky factor. A tiny ridge keeps a noise-free run (R = 0)
+    // solvable; there the result is ordinary least squares.
+    LeastSquaresResult ls;
+    double factor = 1.0;
+    if (opt.noise_model) {
+      const NoiseDensities q = estimate_noise_densities(steps);
+      Eigen::MatrixXd R = y2_noise_covariance(steps, q);
+      const double ridge = 1e-12 * R.trace() / R.rows() + 1e-30;
+      R.diagonal().array() += ridge;
+      const Eigen::LLT<Eigen::MatrixXd> llt(R);
+      const Eigen::MatrixXd Pw = llt.matrixL().solve(Phi);
+      const Eigen::VectorXd yw = llt.matrixL().solve(Y2);
+      ls = solve_least_squares(Pw, yw);
+      // The model gives the shape of Cov(Y2); its scale comes from the data:
+      // the whitened residual variance (~1 when the model explains the
+      // scatter), so unmodelled noise raises sigma and a pessimistic
+      // density estimate lowers it.
+      factor = ls.s * ls.s;
+      res.noise_model_factor = ls.s;
+      res.q = q;
+    } else {
+      ls = solve_least_squares(Phi, Y2);
+      factor = ls.s * ls.s;
+    }
     if (ls.rank < kNumParams)
       throw InputError("the plan leaves " + join_names(ls.unobservable, names) +
                        " unobservable (rank " + std::to_string(ls.rank) + " of 21 from " +
@@ -67,10 +95,13 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
                        " steps); add rotations that excite them or fix them from another source");
     // Y2 = Phi * (k_true - k_est): the update is the solution itself.
     const ParamVec dk = ls.x;
-    res.covariance = ls.s * ls.s * ls.cov_unit;
+    res.covariance = factor * ls.cov_unit;
     res.sigma = res.covariance.diagonal().cwiseSqrt();
     res.estimate.k += dk;
-    res.residual_sigma_mps2 = ls.s;
+    {
+      const Eigen::VectorXd r = Y2 - Phi * ls.x;
+      res.residual_sigma_mps2 = std::sqrt(r.squaredNorm() / std::max(1, int(r.size()) - ls.rank));
+    }
     res.rank = ls.rank;
     res.condition = ls.condition;
     res.steps = std::move(steps);

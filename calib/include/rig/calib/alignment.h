@@ -40,4 +40,13 @@ AlignmentResult align_static(std::span<const ImuSample> samples, double prev_t_s
 /// computed east rate zero.
 Mat3x21 alignment_sensitivity(const AlignmentResult& a, const Site& site);
 
+/// The same equilibrium as maps from the window-mean sensor errors: the
+/// attitude error is phi_n = M_w * dw_b + M_f * df_b, with dw_b (rad/s) and
+/// df_b (m/s^2) the mean rate and specific-force errors, body.
+struct AlignmentErrorMaps {
+  Mat3 M_w;  ///< (rad) per (rad/s)
+  Mat3 M_f;  ///< (rad) per (m/s^2)
+};
+AlignmentErrorMaps alignment_error_maps(const AlignmentResult& a, const Site& site);
+
 }  // namespace rig

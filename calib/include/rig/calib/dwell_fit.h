@@ -86,6 +86,9 @@ class SensitivityFitter {
   int count() const { return n_; }
   /// dY2/dk (3x21), the observation-matrix block of this dwell.
   Mat3x21 slope_sensitivity() const;
+  /// Y2 = sum over points of (row . [1, tau, tau^2]) * value: the slope's
+  /// weights on the basis (1/s).
+  Eigen::RowVector3d slope_weights_row() const { return XtX_.inverse().row(1) / T_; }
 
  private:
   double T_ = 1;

@@ -32,12 +32,31 @@ struct StepOptions {
   bool coning = true, sculling = true;
 };
 
+/// How white sensor noise in a time interval reaches this step's Y2: per
+/// unit of integrated error [dtheta (rad); dv (m/s)], body, spread
+/// uniformly over [t0_s, t1_s] (calib/README.md "Noise model").
+struct NoiseInfluence {
+  double t0_s, t1_s;
+  Eigen::Matrix<double, 3, 6> G;  ///< dY2 (m/s^2) per unit integrated error
+};
+
+/// Scatter of the compensated increments in the dwell: estimates the white
+/// noise densities.
+struct IncrementScatter {
+  int n = 0;
+  double dt_s = 0;                 ///< mean sample interval (s)
+  Vec3 var_dtheta = Vec3::Zero();  ///< per-sample variance (rad^2)
+  Vec3 var_dv = Vec3::Zero();      ///< per-sample variance ((m/s)^2)
+};
+
 struct StepObservation {
   int step = 0;
-  AlignmentResult alignment;  ///< C_l^n and the window means
-  Mat3 C_bn_dwell;            ///< navigated attitude at the dwell start (body to ENU)
-  DwellFit fit;               ///< dwell velocity fit; fit.Y2() is the observation (m/s^2)
-  Mat3x21 Phi;                ///< dY2/dk, (m/s^2) per unit of each parameter
+  AlignmentResult alignment;          ///< C_l^n and the window means
+  Mat3 C_bn_dwell;                    ///< navigated attitude at the dwell start (body to ENU)
+  DwellFit fit;                       ///< dwell velocity fit; fit.Y2() is the observation (m/s^2)
+  Mat3x21 Phi;                        ///< dY2/dk, (m/s^2) per unit of each parameter
+  std::vector<NoiseInfluence> noise;  ///< time-ordered; the first covers the alignment window
+  IncrementScatter scatter;           ///< of the dwell samples
 };
 
 /// Processes step `w` of `run`, compensating the samples with `comp` first.

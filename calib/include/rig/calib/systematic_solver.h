@@ -9,6 +9,7 @@
 
 #include "rig/calib/imu_errors.h"
 #include "rig/calib/least_squares.h"
+#include "rig/calib/noise_model.h"
 #include "rig/calib/step_observation.h"
 
 namespace rig {
@@ -19,6 +20,10 @@ struct SolveOptions {
   double tolerance_sigma = 0.01;  ///< stop when every |update| < this * sigma
   int threads = 0;                ///< 0: one per core
   ImuErrors initial;              ///< starting estimate (zero by default)
+  /// Weight the observations with the white-noise model's Cov(Y2)
+  /// (generalised least squares); false: ordinary least squares scaled by
+  /// the residual scatter.
+  bool noise_model = true;
   /// Called after each iteration: (iteration, largest |update|/sigma).
   std::function<void(int, double)> progress;
 };
@@ -34,6 +39,10 @@ struct SystematicResult {
   double residual_sigma_mps2 = 0;         ///< s: RMS of the Y2 residual per dof (m/s^2)
   int rank = 0;
   double condition = 0;  ///< of the column-normalised Phi
+  /// sqrt of the whitened residual variance: ~1 when the white-noise model
+  /// explains the scatter; sigma is inflated by it when above 1.
+  double noise_model_factor = 0;
+  NoiseDensities q;  ///< estimated white-noise densities
 };
 
 /// Runs the observation of every step of `run` with `comp`, in parallel.
