@@ -58,6 +58,9 @@ int cmd_solve(const SolveArgs& a) {
     extra["rank"] = r.rank;
     extra["condition"] = r.condition;
     extra["residual_sigma_mps2"] = r.residual_sigma_mps2;
+    extra["noise_model_factor"] = r.noise_model_factor;
+    extra["noise_density"] = {{"gyro_rad2ps", {r.q.q_gyro.x(), r.q.q_gyro.y(), r.q.q_gyro.z()}},
+                              {"accel_m2ps3", {r.q.q_accel.x(), r.q.q_accel.y(), r.q.q_accel.z()}}};
     nlohmann::json fits = nlohmann::json::array();
     for (const auto& s : r.steps) {
       nlohmann::json f;
@@ -71,9 +74,11 @@ int cmd_solve(const SolveArgs& a) {
     }
     extra["fits"] = fits;
     if (!a.quiet)
-      std::fprintf(stderr, "rigcal: %s after %d iteration(s), solve %.2f s, s = %.3g m/s^2\n",
+      std::fprintf(stderr,
+                   "rigcal: %s after %d iteration(s), solve %.2f s; Y2 residual %.3g m/s^2, "
+                   "noise-model factor %.2f\n",
                    r.converged ? "converged" : "NOT converged", r.iterations, t_solve,
-                   r.residual_sigma_mps2);
+                   r.residual_sigma_mps2, r.noise_model_factor);
   } else {
     const rig::SeparatedResult r = rig::solve_separated(run);
     cal.parameters = r.estimate;
