@@ -121,6 +121,8 @@ void ImuStream::take_mailbox() {
       table_polls_ = 0;
       table_last_t_ = -std::numeric_limits<double>::infinity();
       mb_begin_ = false;
+      step_ = LiveStep{};  // the new run's step 1 is a new step
+      aligned_ = false;
       latency_.reset();
       last_flush_ = Clock::now();
     }
