@@ -20,6 +20,15 @@ class Protocol : public ::testing::Test {
     rig->start_rigd();  // no emulator: the rig stays unreachable
     for (int i = 0; i < 200 && !fs::exists(rig->socket()); ++i) std::this_thread::sleep_for(10ms);
     ASSERT_TRUE(fs::exists(rig->socket())) << rig->rigd->output();
+    // Both listeners accept (the socket file appears at bind, before listen).
+    bool up = false;
+    for (int i = 0; i < 500 && !up; ++i) {
+      auto u = LineClient::unix_socket(rig->socket());
+      auto t = LineClient::tcp(tcp_port);
+      up = u.ok() && t.ok();
+      if (!up) std::this_thread::sleep_for(10ms);
+    }
+    ASSERT_TRUE(up) << rig->rigd->output();
   }
   std::unique_ptr<RigFixture> rig;
   int tcp_port = 0;
