@@ -138,18 +138,21 @@ double json_number(const json& j, const char* key, const std::string& where) {
   return v.get<double>();
 }
 
-}  // namespace
-
-RunInfo read_run_info(const fs::path& p) {
+/// Parses a JSON file; `missing_hint` completes the message when it cannot be opened.
+json read_json_file(const fs::path& p, const std::string& missing_hint) {
   std::ifstream in(p);
-  if (!in)
-    throw InputError(p.string() + ": cannot open; a rig-run/1 directory must contain run.json");
-  json j;
+  if (!in) throw InputError(p.string() + ": cannot open" + missing_hint);
   try {
-    j = json::parse(in);
+    return json::parse(in);
   } catch (const json::parse_error& e) {
     throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
   }
+}
+
+}  // namespace
+
+RunInfo read_run_info(const fs::path& p) {
+  const json j = read_json_file(p, "; a rig-run/1 directory must contain run.json");
   const std::string w = p.filename().string();
   if (!j.is_object()) throw InputError(w + ": top level must be a JSON object");
   if (!j.contains("format") || !j["format"].is_string())
@@ -435,14 +438,7 @@ void RunWriter::close() {
 // ---------------------------------------------------------------- calibration
 
 Calibration read_calibration(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) throw InputError(p.string() + ": cannot open the calibration file");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
-  }
+  const json j = read_json_file(p, " the calibration file");
   const std::string w = p.filename().string();
   if (!j.is_object() || !j.contains("format") || j["format"] != "rig-calibration/1")
     throw InputError(w + ": \"format\" must be \"rig-calibration/1\"");

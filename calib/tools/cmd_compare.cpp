@@ -107,12 +107,9 @@ void write_dwell_figure(const std::filesystem::path& png, const Run& run, const 
 }
 
 int cmd_compare(const CompareArgs& a) {
-  const rig::sim::Scenario s = rig::sim::load_scenario(a.scenario);
-  rig::sim::validate(s, a.scenario);
-  const auto dir = ensure_output_dir(a.output);
-  if (!a.no_figures && !gnuplot_available())
-    throw std::runtime_error(
-        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  const StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
+  const rig::sim::Scenario& s = setup.scenario;
+  const auto& dir = setup.dir;
   rig::sim::MemoryRunSink sink(static_cast<size_t>(rig::sim::expected_imu_samples(s)));
   rig::sim::simulate(s, a.seed, sink);
   const Run& run = sink.run;

@@ -101,12 +101,9 @@ void write_histograms(const std::filesystem::path& png, const rig::sim::MonteCar
 }
 
 int cmd_montecarlo(const MonteCarloArgs& a) {
-  const rig::sim::Scenario s = rig::sim::load_scenario(a.scenario);
-  rig::sim::validate(s, a.scenario);
-  const auto dir = ensure_output_dir(a.output);
-  if (!a.no_figures && !gnuplot_available())
-    throw std::runtime_error(
-        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  const StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
+  const rig::sim::Scenario& s = setup.scenario;
+  const auto& dir = setup.dir;
   ProgressBar bar(!a.quiet, "montecarlo");
   rig::sim::MonteCarloOptions opt;
   opt.runs = a.runs;

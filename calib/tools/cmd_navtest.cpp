@@ -94,12 +94,9 @@ void write_figures(const std::filesystem::path& dir, const std::vector<Case>& ca
 }
 
 int cmd_navtest(const NavtestArgs& a) {
-  const rig::sim::Scenario s = rig::sim::load_scenario(a.scenario);
-  rig::sim::validate(s, a.scenario);
-  const auto dir = ensure_output_dir(a.output);
-  if (!a.no_figures && !gnuplot_available())
-    throw std::runtime_error(
-        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  const StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
+  const rig::sim::Scenario& s = setup.scenario;
+  const auto& dir = setup.dir;
   std::vector<Case> cases;
   cases.push_back(Case{"none", Compensator(), nullptr});
   cases.push_back(Case{"truth", Compensator(s.errors), nullptr});

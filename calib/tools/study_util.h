@@ -8,8 +8,10 @@
 #include <filesystem>
 #include <string>
 
+#include "figures.h"
 #include "rig/calib/imu_errors.h"
 #include "rig/calib/run_format.h"
+#include "rig/sim/scenario.h"
 
 namespace rig::rigcal {
 
@@ -20,6 +22,22 @@ inline std::filesystem::path ensure_output_dir(const std::string& dir) {
   if (ec || !std::filesystem::is_directory(dir))
     throw InputError("-o " + dir + ": cannot create the output directory (" + ec.message() + ")");
   return dir;
+}
+
+/// The start every study command shares: the scenario loaded and checked,
+/// the output directory made, gnuplot found unless figures are off.
+struct StudySetup {
+  sim::Scenario scenario;
+  std::filesystem::path dir;
+};
+inline StudySetup prepare_study(const std::string& scenario, const std::string& output,
+                                bool figures) {
+  StudySetup st{sim::load_scenario(scenario), ensure_output_dir(output)};
+  sim::validate(st.scenario, scenario);
+  if (figures && !gnuplot_available())
+    throw std::runtime_error(
+        "gnuplot not found on PATH; install it (apt-get install gnuplot-nox) or pass --no-figures");
+  return st;
 }
 
 /// "[#####.....]  37/100  12.3 s" on stderr, redrawn in place.
