@@ -82,7 +82,7 @@ Site Config::site() const {
   s.height_m = height_m;
   s.gravity_mps2 =
       gravity_mps2 > 0 ? gravity_mps2 : wgs84_normal_gravity(s.latitude_rad, s.height_m);
-  s.earth_rate_radps = kEarthRateWgs84;
+  s.earth_rate_radps = earth_rate_dph > 0 ? earth_rate_dph * kDegPerHour : kEarthRateWgs84;
   return s;
 }
 
@@ -155,6 +155,7 @@ Config parse_config(const std::string& text, const std::string& where) {
     s.num("latitude_deg", c.latitude_deg, -89.0, 89.0, true, "deg (poles excluded)");
     s.num("height_m", c.height_m, -1000.0, 10000.0, true, "m");
     s.num("gravity_mps2", c.gravity_mps2, 9.7, 9.9, true, "m/s^2 (omit for WGS-84 normal gravity)");
+    s.num("earth_rate_dph", c.earth_rate_dph, 14.0, 16.0, true, "deg/h (omit for WGS-84)");
     s.num("base_azimuth_deg", c.base_azimuth_deg, -360.0, 360.0, true, "deg");
     s.finish();
   }

@@ -1,26 +1,21 @@
 # rigd tests: config and protocol units, notify capture, systemd unit check,
 # hardware-in-loop runs (emulator + rigd + rigctl as separate processes).
-if(NOT TARGET rig_sim_serve)
-  # sim/serve is not yet part of the sim build; build it here for the emulator fixture.
-  add_subdirectory(${PROJECT_SOURCE_DIR}/sim/serve ${CMAKE_CURRENT_BINARY_DIR}/sim-serve)
-endif()
-add_executable(rig_hil_emulator hil_emulator.cpp)
-target_link_libraries(rig_hil_emulator PRIVATE rig_sim_serve rig_sim)
+# The emulated rig is `rigsim serve --scenario paper` (real emulator physics).
 
 rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp)
 target_link_libraries(daemon_tests PRIVATE rig_daemon)
 target_compile_definitions(daemon_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(daemon_tests rigd rigctl rig_hil_emulator)
+add_dependencies(daemon_tests rigd rigctl rigsim)
 
 rig_add_gtest(daemon_notify_tests notify_test.cpp)
 target_link_libraries(daemon_notify_tests PRIVATE nlohmann_json::nlohmann_json)
-add_dependencies(daemon_notify_tests rigd rig_hil_emulator)
+add_dependencies(daemon_notify_tests rigd rigsim)
 
 # Hardware-in-loop: emulator + rigd + rigctl processes; tens of seconds each.
 add_executable(daemon_hil_tests hil_test.cpp)
 target_link_libraries(daemon_hil_tests PRIVATE rig_calib GTest::gtest GTest::gtest_main)
 target_compile_definitions(daemon_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-add_dependencies(daemon_hil_tests rigd rigctl rig_hil_emulator)
+add_dependencies(daemon_hil_tests rigd rigctl rigsim)
 gtest_discover_tests(daemon_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS slow)
 
 add_test(NAME daemon_systemd_verify

@@ -3,8 +3,7 @@
 # on loopback; runs the equal-interval plan with its progress bar and prints
 # the calibration against the emulator's truth.
 #   tests/daemon/daemon_demo.sh [BUILD_DIR] [TIME_SCALE]
-# Uses rig_hil_emulator (the rigsim serve pieces with a known error set)
-# until `rigsim serve` carries the full emulator.
+# The rig is `rigsim serve --scenario paper` (the paper's site, errors, noise).
 set -euo pipefail
 BUILD=${1:-build}
 SCALE=${2:-200}
@@ -23,7 +22,8 @@ imu_rate_hz = 100
 table_poll_s = 0.002
 [site]
 latitude_deg = 45.0
-gravity_mps2 = 9.80665
+gravity_mps2 = 9.8
+earth_rate_dph = 15.04107
 [plan]
 align_s = 30
 dwell_s = 30
@@ -35,7 +35,7 @@ dir = "$T/runs"
 [control]
 unix = "$T/rigd.sock"
 TOML
-"$B/rig_hil_emulator" --modbus "modbus-tcp:127.0.0.1:$MB" --imu "socketcand:127.0.0.1:$CAN:can0" \
+"$B/rigsim" serve --scenario paper --modbus "modbus-tcp:127.0.0.1:$MB" --imu "socketcand:127.0.0.1:$CAN:can0" \
   --time-scale "$SCALE" --imu-rate 100 --truth-out "$T/truth.json" 2>"$T/emulator.log" &
 EMU=$!
 sleep 0.5

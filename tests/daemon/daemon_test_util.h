@@ -193,7 +193,8 @@ class LineClient {
   std::string buf_;
 };
 
-/// Emulator + rigd on loopback ports in a temp dir.
+/// `rigsim serve --scenario paper` (site g = 9.8 m/s^2, w_ie = 15.04107 deg/h,
+/// Table 2 errors, paper noise) + rigd on loopback ports in a temp dir.
 struct RigFixture {
   fs::path dir;
   int modbus_port = 0, can_port = 0;
@@ -218,17 +219,14 @@ struct RigFixture {
   fs::path config() const { return dir / "rigd.toml"; }
 
   void start_emulator(const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> a = {bin("rig_hil_emulator"),
-                                  "--modbus",
-                                  "modbus-tcp:127.0.0.1:" + std::to_string(modbus_port),
-                                  "--imu",
-                                  "socketcand:127.0.0.1:" + std::to_string(can_port) + ":can0",
-                                  "--time-scale",
-                                  std::to_string(time_scale),
-                                  "--imu-rate",
-                                  std::to_string(imu_rate_hz),
-                                  "--truth-out",
-                                  (dir / "truth.json").string()};
+    std::vector<std::string> a = {
+        bin("rigsim"),  "serve",
+        "--scenario",   "paper",
+        "--modbus",     "modbus-tcp:127.0.0.1:" + std::to_string(modbus_port),
+        "--imu",        "socketcand:127.0.0.1:" + std::to_string(can_port) + ":can0",
+        "--time-scale", std::to_string(time_scale),
+        "--imu-rate",   std::to_string(imu_rate_hz),
+        "--truth-out",  (dir / "truth.json").string()};
     a.insert(a.end(), extra.begin(), extra.end());
     emulator = std::make_unique<Process>(a, dir / "emulator.log");
     for (int i = 0; i < 200 && !fs::exists(dir / "truth.json"); ++i)
@@ -240,7 +238,7 @@ struct RigFixture {
       << "imu = \"socketcand:127.0.0.1:" << can_port << ":can0\"\n"
       << "gpio = \"emulated\"\nimu_rate_hz = " << imu_rate_hz << "\n"
       << "table_poll_s = 0.002\npreflight_s = 2\n"
-      << rig_extra << "[site]\nlatitude_deg = 45.0\ngravity_mps2 = 9.80665\n"
+      << rig_extra << "[site]\nlatitude_deg = 45.0\ngravity_mps2 = 9.8\nearth_rate_dph = 15.04107\n"
       << "[plan]\nalign_s = 20\ndwell_s = 20\nrate_dps = 1\naccel_dps2 = 5\nmove_rate_dps = 10\n"
       << plan_extra << "[storage]\ndir = \"" << runs().string() << "\"\n"
       << "[control]\nunix = \"" << socket().string() << "\"\n"

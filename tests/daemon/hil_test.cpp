@@ -1,4 +1,4 @@
-// Hardware-in-loop: the emulated rig (rig_hil_emulator: Modbus turntable,
+// Hardware-in-loop: the emulated rig (rigsim serve --scenario paper: Modbus turntable,
 // IMU on socketcand, known errors), rigd and rigctl as separate processes
 // on loopback, time scale 200, 20 s windows, 100 Hz IMU.
 #include <sys/socket.h>
@@ -19,7 +19,7 @@ std::string newest_run(const fs::path& runs) {
   return best;
 }
 
-// GIVEN the emulated rig with paper-sized IMU errors and paper noise
+// GIVEN the emulated rig with the paper's Table 2 errors and noise
 // WHEN rigctl starts the 16-step plan and watches it
 // THEN the watch exits 0, the run reads back, and every parameter of the
 //      systematic calibration is within 4.5 sigma of the emulator's truth

@@ -38,7 +38,8 @@ struct Config {
   // [site]
   double latitude_deg = 45.0;
   double height_m = 0.0;
-  double gravity_mps2 = 0.0;  ///< local gravity (m/s^2); 0 = WGS-84 normal gravity
+  double gravity_mps2 = 0.0;    ///< local gravity (m/s^2); 0 = WGS-84 normal gravity
+  double earth_rate_dph = 0.0;  ///< Earth rate (deg/h); 0 = WGS-84 (7.2921151467e-5 rad/s)
   double base_azimuth_deg = 0.0;
   // [plan]
   PlanConfig plan;
