@@ -15,7 +15,7 @@ add_dependencies(daemon_notify_tests rigd rigsim)
 add_executable(daemon_hil_tests hil_test.cpp)
 target_link_libraries(daemon_hil_tests PRIVATE rig_calib GTest::gtest GTest::gtest_main)
 target_compile_definitions(daemon_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-add_dependencies(daemon_hil_tests rigd rigctl rigsim)
+add_dependencies(daemon_hil_tests rigd rigctl rigsim rigcal)
 gtest_discover_tests(daemon_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS slow)
 
 add_test(NAME daemon_systemd_verify

@@ -122,6 +122,10 @@ TEST(Hil, AbortMidRunKeepsTheData) {
   }
   std::tie(rc, out) = rig.rigctl({"runs"});
   EXPECT_NE(out.find("aborted"), std::string::npos) << out;
+  // The offline solver reads the partial run: solves or names what is unobservable.
+  std::tie(rc, out) = run({bin("rigcal"), "solve", dir.string()}, rig.dir, 60s);
+  EXPECT_TRUE(rc == 0 || (rc == 2 && out.find("unobservable") != std::string::npos))
+      << rc << " " << out;
 }
 
 // GIVEN a run recording
