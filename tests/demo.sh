@@ -1,10 +1,8 @@
 #!/usr/bin/env bash
-# The main job, end to end on emulated data: record the paper scenario with
-# the emulator, calibrate it offline, print the result against the truth.
+# The main job, end to end: the emulated rig (`rigsim serve`: turntable over
+# Modbus TCP, IMU over socketcand, on loopback), the daemon rigd, and rigctl
+# starting the equal-interval plan and watching it with its progress bar;
+# then the calibration printed against the emulator's truth.
 set -euo pipefail
 build="${1:-build}"
-out="${RIG_DEMO_DIR:-/tmp/rig-demo}"
-rm -rf "$out"; mkdir -p "$out"
-"$build/bin/rigsim" record --scenario paper --seed 1 -o "$out/run"
-"$build/bin/rigcal" solve "$out/run" -o "$out/calibration.json" --truth "$out/run/truth.json"
-echo "demo: run in $out/run, calibration in $out/calibration.json"
+exec "$(dirname "$0")/daemon/daemon_demo.sh" "$build" "${RIG_DEMO_TIME_SCALE:-200}"
