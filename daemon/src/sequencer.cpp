@@ -14,6 +14,7 @@
 #include "rig/calib/systematic_solver.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/version.h"
+#include "rig/proto/modbus_map.h"
 
 namespace rig::daemon {
 
@@ -173,6 +174,10 @@ void Sequencer::check_safety(drivers::SafetyTrip trip) {
   if (st.watchdog_lapsed) return abort("turntable: communication watchdog lapsed");
   for (Axis a : drivers::kAxes) {
     const auto& s = st[a];
+    // An axis stopped by the e-stop or the interlock can be polled before
+    // the table's global flag: report the cause, not the axis.
+    if (s.fault && s.fault_code == proto::mb::kFaultEstop) return abort("estop");
+    if (s.fault && s.fault_code == proto::mb::kFaultInterlock) return abort("interlock");
     if (s.fault || s.limit)
       return abort("turntable fault: " + std::string(drivers::axis_name(a)) +
                    " axis: " + (s.limit ? std::string("limit switch") : s.fault_text()));

@@ -96,7 +96,7 @@ dump=\$!
 timeout 30 candump -n 2 vcan0,104:7FF >/tmp/candump-health.txt 2>&1 &
 dump_h=\$!
 sleep 1
-"$TEST_BIN" $TEST_ARGS
+/tmp/rig-test-bin $TEST_ARGS
 rc=\$?
 wait \$dump; wait \$dump_h
 echo "---- candump -n 20 vcan0"
@@ -111,6 +111,9 @@ fi
 exit \$rc
 EOF
 chmod +x "$ROOT/guest-test.sh"
+# The test program travels in the initramfs: the guest mounts a tmpfs over
+# the host's /tmp, where a checkout (and so the binary) may live.
+cp "$TEST_BIN" "$ROOT/rig-test-bin" || skip "cannot copy $TEST_BIN into the initramfs"
 
 cat >"$ROOT/init" <<'EOF'
 #!/bin/sh
@@ -133,6 +136,7 @@ mount -t 9p -o trans=virtio,version=9p2000.L,ro host /host || { echo "cannot mou
 mount -t proc proc /host/proc && mount -t sysfs sys /host/sys && mount -t devtmpfs dev /host/dev &&
   mount -t tmpfs tmp /host/tmp || { echo "cannot mount proc/sys/dev/tmp in the host root"; result 91; }
 cp /guest-test.sh /host/tmp/guest-test.sh 2>/dev/null || cat /guest-test.sh >/host/tmp/guest-test.sh
+cat /rig-test-bin >/host/tmp/rig-test-bin && chmod +x /host/tmp/rig-test-bin || { echo "cannot copy the test program"; result 93; }
 echo "RIG-INIT modules loaded; creating vcan0"
 # The host's iproute2 first (busybox ip may lack "type vcan").
 if chroot /host /bin/ip link add dev vcan0 type vcan; then
