@@ -13,3 +13,8 @@ set_tests_properties(drivers_python_socketcand_dbc PROPERTIES TIMEOUT 60)
 add_test(NAME drivers_mbpoll_register_map
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mbpoll_register_map.sh $<TARGET_FILE:rigsim>)
 set_tests_properties(drivers_mbpoll_register_map PROPERTIES TIMEOUT 60)
+
+# `rigsim serve` on Modbus RTU over a socat pty pair, mbpoll on the other end.
+add_test(NAME drivers_mbpoll_rtu_pty
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mbpoll_rtu_pty.sh $<TARGET_FILE:rigsim>)
+set_tests_properties(drivers_mbpoll_rtu_pty PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
