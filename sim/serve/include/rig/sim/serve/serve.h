@@ -23,10 +23,5 @@ struct ServeCommand {
 /// Adds the `serve` subcommand to rigsim.
 ServeCommand add_serve_command(CLI::App& app);
 
-/// Stand-in (before emulated_imu_on): a perfect IMU strapped to the table's
-/// inner axis: Earth rate and gravity at `latitude_rad` through the table
-/// attitude (horizontal geometry), plus the table's own rotation sampled at
-/// the sample ends. Locks `m` around table access.
-ImuProducer perfect_imu_on(TableBackend& table, std::mutex& m, double latitude_rad, double rate_hz);
 
 }  // namespace rig::sim::serve

@@ -1,6 +1,5 @@
 // What the Modbus slave needs from an emulated turntable. SimTable
-// (emulated_rig.h) puts the full emulator (rig::sim::Turntable) behind it;
-// SimpleTable is the earlier stand-in kinematic model.
+// (emulated_rig.h) puts the full emulator (rig::sim::Turntable) behind it.
 // Not thread-safe: the owner serialises calls (ModbusSlave holds its mutex).
 #pragma once
 
@@ -44,43 +43,6 @@ class TableBackend {
   virtual void set_interlock(bool closed) = 0;
   /// True body attitude inputs for an IMU producer: angles (rad), rates (rad/s).
   virtual std::array<double, 3> true_angles_rad() const = 0;
-};
-
-/// Stand-in three-axis table: rate-limited, acceleration-limited axes,
-/// integrated in 1 ms steps, no history. `rigsim serve` runs SimTable
-/// (emulated_rig.h); this stays for tools built on it before (tests/daemon).
-class SimpleTable final : public TableBackend {
- public:
-  SimpleTable();
-  void advance_to(double t_s) override;
-  double now_s() const override { return t_s_; }
-  Refusal command_position(int axis, double target_rad, double speed_rad_s) override;
-  Refusal command_rate(int axis, double rate_rad_s) override;
-  void command_off(int axis) override;
-  Refusal set_limits(int axis, double max_rate_rad_s, double max_accel_rad_s2) override;
-  void stop_all(uint16_t fault_code) override;
-  void clear_faults() override;
-  AxisReading axis(int axis) const override;
-  bool estop() const override { return estop_; }
-  bool interlock_closed() const override { return interlock_; }
-  void set_estop(bool asserted) override;
-  void set_interlock(bool closed) override;
-  std::array<double, 3> true_angles_rad() const override;
-
- private:
-  struct Ax {
-    uint16_t mode = 0;
-    double angle = 0, rate = 0;    // rad, rad/s
-    double target = 0, speed = 0;  // position mode target (rad), speed (rad/s)
-    double rate_cmd = 0;           // rate mode (rad/s)
-    double max_rate, max_accel;    // rad/s, rad/s^2
-    uint16_t fault = 0;
-  };
-  Refusal permitted(int axis) const;
-  void step(double dt);
-  std::array<Ax, 3> ax_{};
-  double t_s_ = 0;
-  bool estop_ = false, interlock_ = true;
 };
 
 }  // namespace rig::sim::serve
