@@ -342,8 +342,10 @@ TEST(RigsimServe, ALapsedWatchdogStopsTheAxes) {
   }
   EXPECT_LT(s[Axis::middle].angle_rad, 700 * kDeg);  // stopped short of the target
   // AND the IMU sees the table at rest: |w_x| back to the Earth rate's size.
-  const double t_rest = imu.last_t();
-  ASSERT_TRUE(wait_for([&] { return imu.last_t() > t_rest + 1.0; }, 5s));
+  // The IMU stream may lag the table's clock (slow builds): wait for samples
+  // from a second after the table was seen at rest, on the shared sim clock.
+  const double t_rest = std::max(imu.last_t(), s.table_time_s);
+  ASSERT_TRUE(wait_for([&] { return imu.last_t() > t_rest + 1.0; }, 30s));
   const auto got = imu.take();
   ASSERT_GT(got.size(), 400u);
   double peak = 0;
