@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include <Eigen/Cholesky>
@@ -122,6 +123,31 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
     }
   }
   return res;
+}
+
+std::string systematic_summary_json(const SystematicResult& r) {
+  nlohmann::json extra;
+  extra["iterations"] = r.iterations;
+  extra["converged"] = r.converged;
+  extra["rank"] = r.rank;
+  extra["condition"] = r.condition;
+  extra["residual_sigma_mps2"] = r.residual_sigma_mps2;
+  extra["noise_model_factor"] = r.noise_model_factor;
+  extra["noise_density"] = {{"gyro_rad2ps", {r.q.q_gyro.x(), r.q.q_gyro.y(), r.q.q_gyro.z()}},
+                            {"accel_m2ps3", {r.q.q_accel.x(), r.q.q_accel.y(), r.q.q_accel.z()}}};
+  nlohmann::json fits = nlohmann::json::array();
+  for (const auto& s : r.steps) {
+    nlohmann::json f;
+    f["step"] = s.step;
+    f["Y2_mps2"] = {s.fit.axis[0].Y2, s.fit.axis[1].Y2, s.fit.axis[2].Y2};
+    f["Y1_mps3"] = {s.fit.axis[0].Y1, s.fit.axis[1].Y1, s.fit.axis[2].Y1};
+    f["C_mps"] = {s.fit.axis[0].C, s.fit.axis[1].C, s.fit.axis[2].C};
+    f["residual_rms_mps"] = {s.fit.axis[0].residual_rms, s.fit.axis[1].residual_rms,
+                             s.fit.axis[2].residual_rms};
+    fits.push_back(f);
+  }
+  extra["fits"] = fits;
+  return extra.dump();
 }
 
 }  // namespace rig

@@ -53,26 +53,7 @@ int cmd_solve(const SolveArgs& a) {
     const double t_solve = seconds_since(t1);
     cal.parameters = r.estimate;
     cal.sigma = r.sigma;
-    extra["iterations"] = r.iterations;
-    extra["converged"] = r.converged;
-    extra["rank"] = r.rank;
-    extra["condition"] = r.condition;
-    extra["residual_sigma_mps2"] = r.residual_sigma_mps2;
-    extra["noise_model_factor"] = r.noise_model_factor;
-    extra["noise_density"] = {{"gyro_rad2ps", {r.q.q_gyro.x(), r.q.q_gyro.y(), r.q.q_gyro.z()}},
-                              {"accel_m2ps3", {r.q.q_accel.x(), r.q.q_accel.y(), r.q.q_accel.z()}}};
-    nlohmann::json fits = nlohmann::json::array();
-    for (const auto& s : r.steps) {
-      nlohmann::json f;
-      f["step"] = s.step;
-      f["Y2_mps2"] = {s.fit.axis[0].Y2, s.fit.axis[1].Y2, s.fit.axis[2].Y2};
-      f["Y1_mps3"] = {s.fit.axis[0].Y1, s.fit.axis[1].Y1, s.fit.axis[2].Y1};
-      f["C_mps"] = {s.fit.axis[0].C, s.fit.axis[1].C, s.fit.axis[2].C};
-      f["residual_rms_mps"] = {s.fit.axis[0].residual_rms, s.fit.axis[1].residual_rms,
-                               s.fit.axis[2].residual_rms};
-      fits.push_back(f);
-    }
-    extra["fits"] = fits;
+    extra = nlohmann::json::parse(rig::systematic_summary_json(r));
     if (!a.quiet)
       std::fprintf(stderr,
                    "rigcal: %s after %d iteration(s), solve %.2f s; Y2 residual %.3g m/s^2, "

@@ -392,13 +392,9 @@ void Sequencer::solve_worker() {
     cal.parameters = sys.estimate;
     cal.sigma = sys.sigma;
     cal.has_sigma = true;
-    json extra = {{"run", id_},
-                  {"iterations", sys.iterations},
-                  {"converged", sys.converged},
-                  {"residual_sigma_mps2", sys.residual_sigma_mps2},
-                  {"rank", sys.rank},
-                  {"condition", sys.condition},
-                  {"steps", run.steps.size()}};
+    json extra = json::parse(systematic_summary_json(sys));
+    extra["run"] = id_;
+    extra["steps"] = run.steps.size();
     std::string report = "rigd run " + id_ + ": systematic calibration (" +
                          std::to_string(run.steps.size()) + " steps, " +
                          std::to_string(sys.iterations) + " iterations)\n" +

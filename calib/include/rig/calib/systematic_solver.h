@@ -56,6 +56,11 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt = {});
 void stack_observations(const std::vector<StepObservation>& steps, Eigen::MatrixXd& Phi,
                         Eigen::VectorXd& Y2);
 
+/// The solve's diagnostics as a JSON object text for calibration.json's
+/// extra keys: iterations, converged, rank, condition, residual, noise model,
+/// and each step's fit. Shared by `rigcal solve` and rigd.
+std::string systematic_summary_json(const SystematicResult& r);
+
 /// Parameter names as strings (for messages).
 std::vector<std::string> param_names();
 
