@@ -1,10 +1,10 @@
 # rig_daemon: the rigd event loop, sequencer, recorder, control socket.
-# rig_sim supplies the plan types (rig::sim::Plan, equal_interval_plan,
-# read_plan_file) until they move to rig_calib.
+# The plan types come from rig_calib (rig/calib/plan.h); rigd links no
+# emulator code.
 file(GLOB RIG_DAEMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rig_daemon STATIC ${RIG_DAEMON_SOURCES})
 target_include_directories(rig_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rig_daemon PUBLIC rig_calib rig_drivers rig_sim spdlog::spdlog Boost::boost
+target_link_libraries(rig_daemon PUBLIC rig_calib rig_drivers spdlog::spdlog Boost::boost
                                         PkgConfig::TOMLPP Threads::Threads)
 
 add_executable(rigd tools/rigd_main.cpp)

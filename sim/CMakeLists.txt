@@ -1,4 +1,4 @@
-# rig_sim: turntable and IMU emulator, scenarios, plans, run recording.
+# rig_sim: turntable and IMU emulator, scenarios, run recording (plans: rig_calib).
 file(GLOB RIG_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(RIG_SIM_SOURCES)
   add_library(rig_sim STATIC ${RIG_SIM_SOURCES})

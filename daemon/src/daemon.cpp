@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include "rig/calib/plan.h"
 #include "rig/calib/run_format.h"
 #include "rig/daemon/control_server.h"
 #include "rig/daemon/imu_stream.h"
@@ -21,7 +22,6 @@
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/drivers/safety.h"
-#include "rig/sim/plan.h"
 
 namespace rig::daemon {
 
@@ -348,10 +348,10 @@ struct Daemon::Impl {
         return error_reply("bad_request", "option \"" + k + "\" has a bad value (" + v.dump() +
                                               "); numbers must be > 0, plan and label strings");
     }
-    sim::Plan plan;
+    calib::Plan plan;
     try {
-      plan = timing.name == "equal-interval" ? sim::equal_interval_plan()
-                                             : sim::read_plan_file(timing.name);
+      plan = timing.name == "equal-interval" ? calib::equal_interval_plan()
+                                             : calib::read_plan_file(timing.name);
     } catch (const std::exception& e) {
       return error_reply("bad_plan", e.what());
     }

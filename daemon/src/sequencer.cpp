@@ -51,7 +51,7 @@ long resident_kb() {
   return rss * (::sysconf(_SC_PAGESIZE) / 1024);
 }
 
-std::vector<PlannedStep> plan_steps(const sim::Plan& plan, const PlanConfig& timing) {
+std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& timing) {
   std::vector<PlannedStep> out;
   for (size_t p = 0; p < plan.positions.size(); ++p) {
     bool first = true;
@@ -70,8 +70,9 @@ std::vector<PlannedStep> plan_steps(const sim::Plan& plan, const PlanConfig& tim
   return out;
 }
 
-Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, sim::Plan plan,
-                     PlanConfig timing, std::string id, fs::path dir, std::function<void()> on_end)
+Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg,
+                     calib::Plan plan, PlanConfig timing, std::string id, fs::path dir,
+                     std::function<void()> on_end)
     : io_(io),
       rig_(rig),
       cfg_(cfg),

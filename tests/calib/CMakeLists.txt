@@ -5,5 +5,6 @@ rig_add_gtest(calib_tests
   solver_test.cpp
   run_format_test.cpp
   foreign_runs_test.cpp
-  emulated_run_test.cpp)
+  emulated_run_test.cpp
+  plan_test.cpp)
 target_link_libraries(calib_tests PRIVATE rig_calib rig_sim)

@@ -2,7 +2,6 @@ rig_add_gtest(sim_tests
   motion_profile_test.cpp
   kinematics_test.cpp
   imu_model_test.cpp
-  plan_test.cpp
   scenario_test.cpp
   record_test.cpp
   rigsim_cli_test.cpp)

@@ -10,9 +10,9 @@
 
 #include "rig/calib/earth.h"
 #include "rig/calib/imu_errors.h"
+#include "rig/calib/plan.h"
 #include "rig/calib/run_format.h"
 #include "rig/sim/imu_model.h"
-#include "rig/sim/plan.h"
 #include "rig/sim/turntable.h"
 
 namespace rig::sim {
@@ -43,8 +43,8 @@ struct Scenario {
   ImuErrors errors;            ///< the true 21 errors (SI)
   ImuNoise noise;              ///< random and output errors
   // Plan.
-  Plan plan;
-  PlanTiming timing;
+  calib::Plan plan;
+  calib::PlanTiming timing;
 
   /// Gravity and Earth rate after standard_earth (what the IMU senses).
   Site resolved_site() const;

@@ -11,14 +11,14 @@
 
 #include "rig/calib/rotation.h"
 #include "rig/calib/run_format.h"
+#include "rig/calib/table_axes.h"
 #include "rig/calib/units.h"
 #include "rig/sim/motion_profile.h"
 
 namespace rig::sim {
 
-inline constexpr int kNumAxes = 3;
-/// Axis index: outer = 0, middle = 1, inner = 2 (the order of table.csv).
-enum Axis : int { outer = 0, middle = 1, inner = 2 };
+using calib::Axis;  // outer = 0, middle = 1, inner = 2 (the order of table.csv)
+using calib::kNumAxes;
 
 enum class AxisMode { off, position, rate };
 

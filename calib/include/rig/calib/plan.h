@@ -1,7 +1,8 @@
 // Calibration plans: positions of the turntable, each followed by
 // rotations. The equal-interval plan is computed from the regular
 // tetrahedron (paper Eq. 13-15); plan files (TOML) hold user sequences.
-// See sim/README.md "Plans".
+// Shared by the emulator (rig_sim) and the daemon (rig_daemon). See
+// sim/README.md "Plans".
 #pragma once
 
 #include <array>
@@ -11,9 +12,10 @@
 #include <vector>
 
 #include "rig/calib/rotation.h"
-#include "rig/sim/turntable.h"
+#include "rig/calib/table_axes.h"
+#include "rig/calib/units.h"
 
-namespace rig::sim {
+namespace rig::calib {
 
 /// One calibration step's motion: turn `axis` by a signed angle.
 struct PlanRotation {
@@ -73,4 +75,4 @@ Plan read_plan_file(const std::filesystem::path& file);
 /// Same, from text; `where` names the source in messages.
 Plan parse_plan_text(const std::string& text, const std::string& where);
 
-}  // namespace rig::sim
+}  // namespace rig::calib

@@ -1,14 +1,14 @@
 // Calibration plans; see plan.h and sim/README.md "Plans".
-#include "rig/sim/plan.h"
+#include "rig/calib/plan.h"
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 
-#include "toml_section.h"
+#include "rig/calib/toml_section.h"
 
-namespace rig::sim {
+namespace rig::calib {
 
 namespace {
 double wrap_2pi(double a) {
@@ -155,4 +155,4 @@ Plan read_plan_file(const std::filesystem::path& file) {
   return parse_plan_text(ss.str(), file.string());
 }
 
-}  // namespace rig::sim
+}  // namespace rig::calib

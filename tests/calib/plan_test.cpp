@@ -5,10 +5,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "rig/sim/plan.h"
-#include "sim_test_util.h"
+#include "rig/calib/plan.h"
+#include "rig/calib/run_format.h"
 
-namespace rig::sim {
+namespace rig::calib {
 namespace {
 
 double deg(double rad) {
@@ -132,4 +132,4 @@ TEST(PlanFile, BadInputNamesTheFileAndKey) {
 }
 
 }  // namespace
-}  // namespace rig::sim
+}  // namespace rig::calib

@@ -1,5 +1,6 @@
-// Internal: reads one TOML table strictly -- wrong types and unknown keys
-// become rig::InputError naming the file, line, key and the fix.
+// Reads one TOML table strictly -- wrong types and unknown keys become
+// rig::InputError naming the file, line, key and the fix. Used for plan
+// files (plan.cpp) and, in rig_sim, scenario files.
 #pragma once
 
 #include <toml++/toml.h>
@@ -11,7 +12,7 @@
 
 #include "rig/calib/run_format.h"
 
-namespace rig::sim::detail {
+namespace rig::calib::detail {
 
 class TomlSection {
  public:
@@ -140,4 +141,4 @@ inline toml::table parse_toml(const std::string& text, const std::string& file) 
   }
 }
 
-}  // namespace rig::sim::detail
+}  // namespace rig::calib::detail
