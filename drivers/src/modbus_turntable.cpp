@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "rig/calib/units.h"
+#include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/error.h"
 #include "rig/proto/modbus_map.h"
 
@@ -36,7 +37,7 @@ std::string_view axis_name(Axis a) {
 }
 
 std::string AxisState::fault_text() const {
-  return mb::fault_code_name(fault_code);
+  return fault_detail.empty() ? mb::fault_code_name(fault_code) : fault_detail;
 }
 
 namespace {
@@ -486,6 +487,7 @@ void ModbusTurntable::on_state(std::function<void(const TurntableState&)> cb) {
 }
 
 std::unique_ptr<Turntable> open_turntable(std::string_view spec) {
+  if (is_canopen_spec(spec)) return open_canopen_turntable(spec);
   return std::make_unique<ModbusTurntable>(parse_turntable_spec(spec));
 }
 

@@ -18,3 +18,7 @@ set_tests_properties(drivers_mbpoll_register_map PROPERTIES TIMEOUT 60)
 add_test(NAME drivers_mbpoll_rtu_pty
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mbpoll_rtu_pty.sh $<TARGET_FILE:rigsim>)
 set_tests_properties(drivers_mbpoll_rtu_pty PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+
+# CANopen CiA 402 driver against the emulated drives on the in-process bus.
+rig_add_gtest(canopen_tests canopen_test.cpp)
+target_link_libraries(canopen_tests PRIVATE rig_drivers rig_sim_serve)

@@ -1,5 +1,5 @@
 // The turntable as the daemon sees it. Implementations: ModbusTurntable
-// (modbus_turntable.h); later a CANopen CiA 402 one (issue 8).
+// (modbus_turntable.h) and CanopenTurntable (canopen_turntable.h, CiA 402).
 //
 // Threading: implementations own a worker thread that does every blocking
 // exchange. Commands return at once and report through `Completion` on that
@@ -31,6 +31,8 @@ struct AxisState {
   bool in_position = false, moving = false, at_rate = false, homed = false, limit = false,
        fault = false;
   uint16_t fault_code = 0;  ///< 0 = none; text: fault_text()
+  std::string
+      fault_detail;  ///< the driver's own text for the fault (e.g. a decoded EMCY); "" = by code
   std::string fault_text() const;
 };
 
@@ -86,7 +88,8 @@ class Turntable {
   virtual void on_state(std::function<void(const TurntableState&)> cb) = 0;
 };
 
-/// Opens the turntable named by a transport string (modbus-tcp:, modbus-rtu:)
+/// Opens the turntable named by a transport string (modbus-tcp:, modbus-rtu:,
+/// canopen:)
 /// without connecting. Throws InputError for a bad string.
 std::unique_ptr<Turntable> open_turntable(std::string_view spec);
 
