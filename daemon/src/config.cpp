@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "rig/calib/run_format.h"
+#include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/transport_spec.h"
 
 namespace rig::daemon {
@@ -135,7 +136,10 @@ Config parse_config(const std::string& text, const std::string& where) {
     s.num("connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
     s.finish();
     try {
-      drivers::parse_turntable_spec(c.turntable);
+      if (drivers::is_canopen_spec(c.turntable))
+        drivers::parse_canopen_spec(c.turntable);
+      else
+        drivers::parse_turntable_spec(c.turntable);
     } catch (const InputError& e) {
       s.fail("turntable", e.what());
     }

@@ -18,6 +18,7 @@
 #include "rig/daemon/sd_notify.h"
 #include "rig/daemon/sequencer.h"
 #include "rig/daemon/version.h"
+#include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/gpio.h"
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/modbus_turntable.h"
@@ -89,8 +90,16 @@ struct Daemon::Impl {
     drivers::ModbusOptions mo;
     mo.poll_period = std::chrono::milliseconds(
         std::max<long>(1, static_cast<long>(std::lround(cfg.table_poll_s * 1000.0))));
-    table = std::make_unique<drivers::ModbusTurntable>(drivers::parse_turntable_spec(cfg.turntable),
-                                                       mo);
+    if (drivers::is_canopen_spec(cfg.turntable)) {
+      drivers::CanopenOptions co;  // SYNC at the poll period: one state update per SYNC
+      co.sync_period = std::max(mo.poll_period, std::chrono::milliseconds(2));
+      co.log = [](const std::string& m) { spdlog::warn("turntable: {}", m); };
+      table = std::make_unique<drivers::CanopenTurntable>(
+          drivers::parse_canopen_spec(cfg.turntable), co);
+    } else {
+      table = std::make_unique<drivers::ModbusTurntable>(
+          drivers::parse_turntable_spec(cfg.turntable), mo);
+    }
     gpio = drivers::open_gpio(cfg.gpio);
     guard = std::make_unique<drivers::SafetyGuard>(*gpio, *table);
     connector = std::thread([this] {

@@ -8,10 +8,12 @@
 #include "rig/calib/cli_util.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/units.h"
+#include "rig/drivers/canopen_turntable.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/serve/can_server.h"
+#include "rig/sim/serve/canopen_serve.h"
 #include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/modbus_slave.h"
 #include "rig/sim/serve/serve.h"
@@ -41,6 +43,7 @@ struct ServeArgs {
   std::string word_order = "high-first";
   std::string truth_out;
   double duration_s = 0.0;
+  std::vector<std::string> canopen_faults;  ///< --canopen-fault, see canopen_serve.h
 };
 
 int run_serve(const ServeArgs& a) {
@@ -62,7 +65,12 @@ int run_serve(const ServeArgs& a) {
   if (a.imu_rate_hz) s.imu_rate_hz = *a.imu_rate_hz;
   if (a.latitude_deg) s.site.latitude_rad = *a.latitude_deg * kDeg;
   validate(s, "scenario " + a.scenario + " with the command-line options");
-  const auto tt_spec = drivers::parse_turntable_spec(a.modbus);
+  const bool canopen = drivers::is_canopen_spec(a.modbus);
+  std::vector<CanopenFault> faults;
+  for (const auto& f : a.canopen_faults) faults.push_back(parse_canopen_fault(f));
+  if (canopen) drivers::parse_canopen_spec(a.modbus);
+  if (!canopen && !faults.empty()) throw InputError("--canopen-fault needs a canopen: --turntable");
+  const auto tt_spec = canopen ? drivers::TurntableSpec{} : drivers::parse_turntable_spec(a.modbus);
   if (!a.truth_out.empty()) write_calibration(a.truth_out, truth_calibration(s));
 
   // The emulated rig, at rest at zero angles at simulated time 0.
@@ -76,8 +84,18 @@ int run_serve(const ServeArgs& a) {
   auto sim_now = [&pacer, &table, paced] { return paced ? pacer.sim_now() : table.now_s(); };
 
   auto bus = open_can_server(a.imu);
-  ModbusSlave slave(table, table_mutex, sim_now, tt_spec, {*order, 1});
-  slave.start();
+  // The turntable: the Modbus slave, or CiA 402 drives on a CAN bus.
+  std::unique_ptr<ModbusSlave> slave;
+  std::unique_ptr<CanopenServe> drives;
+  if (canopen) {
+    drives = std::make_unique<CanopenServe>(a.modbus, a.imu, *bus, table, table_mutex, sim_now,
+                                            std::move(faults));
+    drives->start();
+  } else {
+    slave = std::make_unique<ModbusSlave>(table, table_mutex, sim_now, tt_spec,
+                                          SlaveOptions{*order, 1});
+    slave->start();
+  }
   PublisherOptions po;
   po.rate_hz = s.imu_rate_hz;
   po.time_scale = a.time_scale;
@@ -95,6 +113,7 @@ int run_serve(const ServeArgs& a) {
   bool estop = false, interlock_open = false;
   while (!g_stop && !pub.done()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (drives) drives->poll(sim_now());
     // The table's own inputs, for safety tests: SIGUSR1 asserts the e-stop,
     // SIGUSR2 opens the door interlock (both latch until restart).
     if (g_estop && !estop) {
@@ -111,16 +130,19 @@ int run_serve(const ServeArgs& a) {
     }
   }
   pub.stop();
-  slave.stop();
+  if (slave) slave->stop();
+  if (drives) drives->stop();
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::fprintf(stderr,
                "rigsim serve: stopped at %.3f s simulated after %.3f s wall (%.1fx): %llu IMU "
-               "samples (%.0f/s, max lag %.1f ms), %llu Modbus requests\n",
+               "samples (%.0f/s, max lag %.1f ms), %s\n",
                pub.sim_time_s(), wall, wall > 0 ? pub.sim_time_s() / wall : 0.0,
                static_cast<unsigned long long>(pub.samples_sent()),
                wall > 0 ? static_cast<double>(pub.samples_sent()) / wall : 0.0,
-               pub.max_lag_s() * 1e3, static_cast<unsigned long long>(slave.requests()));
+               pub.max_lag_s() * 1e3,
+               slave ? (std::to_string(slave->requests()) + " Modbus requests").c_str()
+                     : drives->summary().c_str());
   return kExitOk;
 }
 }  // namespace
@@ -140,8 +162,10 @@ ServeCommand add_serve_command(CLI::App& app) {
   sub->add_option("--seed", args->seed, "random seed (table stop errors, IMU noise)")
       ->capture_default_str();
   sub->add_option("--turntable,--modbus", args->modbus,
-                  "turntable transport: modbus-tcp:HOST:PORT (listen) or "
-                  "modbus-rtu:DEVICE:BAUD:8N1 (e.g. one end of a pty pair)")
+                  "turntable transport: modbus-tcp:HOST:PORT (listen), "
+                  "modbus-rtu:DEVICE:BAUD:8N1 (e.g. one end of a pty pair) or "
+                  "canopen:<CAN transport>:outer=N,middle=N,inner=N (three CiA 402 drives, "
+                  "proto/canopen-turntable.md; the same bus as --imu is shared)")
       ->capture_default_str();
   sub->add_option("--imu", args->imu,
                   "IMU transport: socketcand:HOST:PORT:BUS (a socketcand server), "
@@ -165,6 +189,9 @@ ServeCommand add_serve_command(CLI::App& app) {
   sub->add_option("--duration-s,--duration", args->duration_s,
                   "stop after this much simulated time (s); 0 = until SIGTERM/SIGINT")
       ->capture_default_str();
+  sub->add_option("--canopen-fault", args->canopen_faults,
+                  "with a canopen: turntable, inject a drive fault at a simulated time: "
+                  "silence:AXIS@T (power lost) or emcy:AXIS:CODE@T (repeatable)");
   return {sub, [args] { return run_serve(*args); }};
 }
 
