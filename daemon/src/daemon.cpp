@@ -7,6 +7,7 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -57,8 +58,11 @@ struct Daemon::Impl {
 
   std::unique_ptr<drivers::Turntable> table;
   std::unique_ptr<drivers::ImuSource> imu;
-  std::unique_ptr<drivers::GpioLines> gpio;
+  std::shared_ptr<drivers::GpioLines> gpio;  ///< opened by the connector with the rig
   std::unique_ptr<drivers::SafetyGuard> guard;
+  // The newest trip, for its latency record (steady_clock).
+  std::chrono::steady_clock::time_point trip_seen_at{};
+  std::optional<drivers::GpioChange> trip_line_change;
   std::unique_ptr<ImuStream> stream;
   std::thread connector;
   std::atomic<bool> stopping{false};
@@ -100,10 +104,9 @@ struct Daemon::Impl {
       table = std::make_unique<drivers::ModbusTurntable>(
           drivers::parse_turntable_spec(cfg.turntable), mo);
     }
-    gpio = drivers::open_gpio(cfg.gpio);
-    guard = std::make_unique<drivers::SafetyGuard>(*gpio, *table);
     connector = std::thread([this] {
       bool table_ok = false;
+      std::unique_ptr<drivers::GpioLines> lines;
       while (!stopping) {
         try {
           if (!table_ok) {
@@ -112,10 +115,15 @@ struct Daemon::Impl {
             spdlog::info("turntable: connected to {} ({})", table->describe(),
                          table->identification());
           }
+          if (!lines) {
+            lines = drivers::open_gpio(cfg.gpio);
+            spdlog::info("gpio: {}", lines->describe());
+          }
           auto src = drivers::open_imu_source(cfg.imu);
           spdlog::info("imu: streaming from {}", src->describe());
-          asio::post(io, [this, s = std::shared_ptr<drivers::ImuSource>(std::move(src))]() mutable {
-            on_rig_connected(s);
+          asio::post(io, [this, s = std::shared_ptr<drivers::ImuSource>(std::move(src)),
+                          g = std::shared_ptr<drivers::GpioLines>(std::move(lines))]() mutable {
+            on_rig_connected(s, std::move(g));
           });
           return;
         } catch (const std::exception& e) {
@@ -131,8 +139,18 @@ struct Daemon::Impl {
   }
 
   std::shared_ptr<drivers::ImuSource> imu_keep;
-  void on_rig_connected(std::shared_ptr<drivers::ImuSource> src) {
+  void on_rig_connected(std::shared_ptr<drivers::ImuSource> src,
+                        std::shared_ptr<drivers::GpioLines> lines) {
     imu_keep = std::move(src);
+    gpio = std::move(lines);
+    guard = std::make_unique<drivers::SafetyGuard>(*gpio, *table);
+    // The stop sent at a trip: its acknowledgement time, for the latency record.
+    guard->on_stop_done = [this](const std::string& err) {
+      const auto at = std::chrono::steady_clock::now();
+      asio::post(io, [this, at, err] { on_trip_stop_done(at, err); });
+    };
+    // A backend with its own thread (sim:) wakes the control cycle at once.
+    gpio->on_change([this] { asio::post(io, [this] { on_tick(); }); });
     stream = std::make_unique<ImuStream>(*imu_keep, cfg.imu_rate_hz, cfg.site());
     stream->start();
     rig_ready = true;
@@ -153,7 +171,12 @@ struct Daemon::Impl {
   void on_tick() {
     if (guard) {
       const bool ok = rig_ready && stream && stream->health().since_last_s < cfg.imu_timeout_s;
+      const drivers::SafetyTrip was = trip;
       trip = guard->poll(ok);
+      if (was == drivers::SafetyTrip::none && trip != drivers::SafetyTrip::none) {
+        trip_seen_at = std::chrono::steady_clock::now();
+        trip_line_change = gpio->last_change();
+      }
     }
     if (seq && !seq->done()) seq->tick(trip);
     const auto now = std::chrono::steady_clock::now();
@@ -166,6 +189,32 @@ struct Daemon::Impl {
       }
     }
   }
+  /// The stop sent at a GPIO trip was acknowledged by the table at `at`:
+  /// logs the latencies from the line's change and files them with the run.
+  void on_trip_stop_done(std::chrono::steady_clock::time_point at, const std::string& err) {
+    auto ms = [](std::chrono::steady_clock::duration d) {
+      return std::chrono::duration<double, std::milli>(d).count();
+    };
+    json j = {{"trip", std::string(drivers::safety_trip_name(trip))},
+              {"stop_error", err},
+              {"detect_to_stop_acked_ms", ms(at - trip_seen_at)},
+              {"control_cycle_ms", ms(kControlCycle)}};
+    std::string from_line;
+    if (trip_line_change) {
+      const std::chrono::steady_clock::time_point line{
+          std::chrono::nanoseconds(trip_line_change->mono_ns)};
+      j["line_t_s"] = trip_line_change->t_s;
+      j["line_to_detect_ms"] = ms(trip_seen_at - line);
+      j["line_to_stop_acked_ms"] = ms(at - line);
+      from_line = fmt::format(", {:.3f} ms after the line changed (at {:.6f} s simulated)",
+                              ms(at - line), trip_line_change->t_s);
+    }
+    spdlog::warn("safety: {} stop acknowledged by the table {:.3f} ms after detection{}{}",
+                 j["trip"].get<std::string>(), ms(at - trip_seen_at), from_line,
+                 err.empty() ? "" : " (error: " + err + ")");
+    if (seq) seq->note_safety(j);
+  }
+
   std::string status_line() const {
     if (!rig_ready) return "waiting for the rig: " + rig_error;
     if (seq && !seq->done()) return seq->status_line();

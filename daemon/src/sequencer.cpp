@@ -433,6 +433,7 @@ void Sequencer::solve_worker() {
     if (!oc.is_object()) oc = json::object();
     oc.update(result);
     oc["peak_rss_kb"] = self->peak_rss_kb_;
+    if (!self->safety_.is_null()) oc["safety"] = self->safety_;
     const auto h = self->rig_.stream.health();
     oc["stream"] = {{"samples", h.samples},
                     {"gaps", h.gaps},

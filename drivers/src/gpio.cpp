@@ -4,6 +4,7 @@
 
 #include <optional>
 
+#include "gpio_sim.h"
 #include "rig/drivers/error.h"
 
 namespace rig::drivers {
@@ -69,6 +70,8 @@ std::unique_ptr<GpioLines> open_gpio(const GpioSpec& spec) {
       return std::make_unique<EmulatedGpio>();
     case GpioSpec::Kind::chip:
       return std::make_unique<LibgpiodLines>(spec);
+    case GpioSpec::Kind::sim:
+      return open_sim_gpio(spec.host, spec.port);
   }
   return std::make_unique<NoGpio>();
 }

@@ -19,7 +19,7 @@ SafetyTrip SafetyGuard::poll(bool rig_ready) {
                          : !gpio_.interlock_closed() ? SafetyTrip::interlock_open
                                                      : SafetyTrip::none;
   if (now != SafetyTrip::none && (trip_ == SafetyTrip::none || ++since_stop_ >= restop_every)) {
-    table_.stop_all();
+    table_.stop_all(trip_ == SafetyTrip::none ? on_stop_done : Completion{});
     ++stops_;
     since_stop_ = 0;
   }

@@ -52,7 +52,8 @@ constexpr std::string_view kCanForm =
     "socketcan:IFACE, socketcand:HOST:PORT:BUS or virtual:NAME (e.g. "
     "socketcand:127.0.0.1:29536:can0)";
 constexpr std::string_view kGpioForm =
-    "none, emulated, or gpiochipN:estop=LINE,interlock=LINE,ready=LINE (e.g. "
+    "none, emulated, sim:HOST:PORT (the emulator's lines, e.g. sim:127.0.0.1:1503), or "
+    "gpiochipN:estop=LINE,interlock=LINE,ready=LINE (e.g. "
     "gpiochip0:estop=17,interlock=18,ready=20; \"!17\" for active low)";
 
 }  // namespace
@@ -132,6 +133,22 @@ GpioSpec parse_gpio_spec(std::string_view s) {
     g.kind = GpioSpec::Kind::emulated;
     return g;
   }
+  if (s.starts_with("sim:")) {
+    const std::string_view addr = s.substr(4);
+    const size_t c = addr.rfind(':');
+    if (c == std::string_view::npos || c == 0) fail(what, s, "sim needs HOST:PORT", kGpioForm);
+    std::string_view host = addr.substr(0, c);
+    if (host.size() > 2 && host.front() == '[' && host.back() == ']')
+      host = host.substr(1, host.size() - 2);
+    long port = 0;
+    if (!parse_int(addr.substr(c + 1), port) || port < 1 || port > 65535)
+      fail(what, s, "port \"" + std::string(addr.substr(c + 1)) + "\" is not a number in 1..65535",
+           kGpioForm);
+    g.kind = GpioSpec::Kind::sim;
+    g.host = std::string(host);
+    g.port = static_cast<uint16_t>(port);
+    return g;
+  }
   const size_t colon = s.find(':');
   const std::string_view chip = s.substr(0, colon);
   const bool dev_path = chip.starts_with("/dev/gpiochip");
@@ -192,6 +209,9 @@ std::string to_string(const GpioSpec& g) {
       return "none";
     case GpioSpec::Kind::emulated:
       return "emulated";
+    case GpioSpec::Kind::sim:
+      return "sim:" + (g.host.find(':') != std::string::npos ? "[" + g.host + "]" : g.host) + ":" +
+             std::to_string(g.port);
     case GpioSpec::Kind::chip:
       break;
   }

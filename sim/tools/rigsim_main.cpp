@@ -9,6 +9,7 @@
 #include "rig/calib/cli_util.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
+#include "rig/sim/serve/gpio_server.h"
 #include "rig/sim/serve/serve.h"
 
 namespace {
@@ -96,9 +97,11 @@ int main(int argc, char** argv) {
   rec->add_flag("--no-noise", o.no_noise, "no IMU white noise and no bias instability");
   rec->add_flag("--wrap-angles", o.wrap_angles, "write table angles wrapped to [0, 360)");
   auto serve = rig::sim::serve::add_serve_command(app);
+  auto gpio = rig::sim::serve::add_gpio_command(app);
   return rig::run_tool(app, argc, argv, [&] {
     if (rec->parsed()) return record(o);
     if (serve.sub->parsed()) return serve.run();
+    if (gpio.sub->parsed()) return gpio.run();
     std::puts(app.help().c_str());
     return rig::kExitOk;
   });

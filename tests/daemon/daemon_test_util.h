@@ -198,6 +198,7 @@ class LineClient {
 struct RigFixture {
   fs::path dir;
   int modbus_port = 0, can_port = 0;
+  int gpio_port = 0;  ///< > 0: the emulator serves its GPIO lines here and rigd reads them (sim:)
   double time_scale = 200, imu_rate_hz = 100;
   std::string plan_extra;  ///< extra [plan] lines
   std::string rig_extra;   ///< extra [rig] lines
@@ -215,6 +216,13 @@ struct RigFixture {
     if (!::testing::Test::HasFailure()) fs::remove_all(dir, ec);
   }
   fs::path socket() const { return dir / "rigd.sock"; }
+  std::string gpio_address() const { return "127.0.0.1:" + std::to_string(gpio_port); }
+  /// `rigsim gpio ADDRESS args...` against the emulator's lines.
+  std::pair<int, std::string> rigsim_gpio(const std::vector<std::string>& args) {
+    std::vector<std::string> a = {bin("rigsim"), "gpio", gpio_address()};
+    a.insert(a.end(), args.begin(), args.end());
+    return run(a, dir, 10s);
+  }
   fs::path runs() const { return dir / "runs"; }
   fs::path config() const { return dir / "rigd.toml"; }
 
@@ -227,6 +235,10 @@ struct RigFixture {
         "--time-scale", std::to_string(time_scale),
         "--imu-rate",   std::to_string(imu_rate_hz),
         "--truth-out",  (dir / "truth.json").string()};
+    if (gpio_port > 0) {
+      a.push_back("--gpio");
+      a.push_back(gpio_address());
+    }
     a.insert(a.end(), extra.begin(), extra.end());
     emulator = std::make_unique<Process>(a, dir / "emulator.log");
     for (int i = 0; i < 200 && !fs::exists(dir / "truth.json"); ++i)
@@ -236,7 +248,8 @@ struct RigFixture {
     std::ofstream o(config());
     o << "[rig]\nturntable = \"modbus-tcp:127.0.0.1:" << modbus_port << "\"\n"
       << "imu = \"socketcand:127.0.0.1:" << can_port << ":can0\"\n"
-      << "gpio = \"emulated\"\nimu_rate_hz = " << imu_rate_hz << "\n"
+      << "gpio = \"" << (gpio_port > 0 ? "sim:" + gpio_address() : std::string("emulated"))
+      << "\"\nimu_rate_hz = " << imu_rate_hz << "\n"
       << "table_poll_s = 0.002\npreflight_s = 2\n"
       << rig_extra << "[site]\nlatitude_deg = 45.0\ngravity_mps2 = 9.8\nearth_rate_dph = 15.04107\n"
       << "[plan]\nalign_s = 20\ndwell_s = 20\nrate_dps = 1\naccel_dps2 = 5\nmove_rate_dps = 10\n"

@@ -191,5 +191,124 @@ TEST(Hil, EstopMidRotationAborts) {
   EXPECT_GE(rec.steps.size(), 1u);
 }
 
+/// Waits for the final outcome.json (after the end-of-run solve).
+json final_outcome(const fs::path& dir) {
+  json oc;
+  for (int i = 0; i < 500; ++i) {
+    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
+    if (oc.is_object() && oc.value("solve", "") != "pending") break;
+    std::this_thread::sleep_for(20ms);
+  }
+  return oc;
+}
+
+// GIVEN a run in a rotation, rigd reading the emulator's GPIO lines (sim:)
+// WHEN the e-stop line alone is asserted (`rigsim gpio --estop on`; the
+//      table's own e-stop input stays released, so only rigd can stop it)
+// THEN rigd's stop reaches the table within one control cycle of the line's
+//      change, the axis stops, the run aborts with reason "estop", data kept
+TEST(Hil, GpioEstopLineMidRotationStopsWithinOneControlCycle) {
+  RigFixture rig("hil-gpio-estop");
+  rig.gpio_port = free_port();
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output() << rig.emulator->output();
+  EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["gpio"]["spec"], "sim:" + rig.gpio_address());
+  Process watch(
+      {bin("rigctl"), "--socket", rig.socket().string(), "start", "--rate", "0.5", "--watch"},
+      rig.dir / "watch.out");
+  ASSERT_TRUE(rig.wait_run([](const json& r) {
+    return r.value("phase", "") == "rotate" && r.value("steps_done", 0) >= 1;
+  }));
+  auto [rc, out] = rig.rigsim_gpio({"--estop", "on"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("estop=1"), std::string::npos) << out;
+  const auto wrc = watch.wait(30s);
+  ASSERT_TRUE(wrc.has_value());
+  EXPECT_EQ(*wrc, 3) << watch.output();
+  EXPECT_NE(watch.output().find("aborted: estop"), std::string::npos) << watch.output();
+
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc["state"], "aborted");
+  EXPECT_EQ(oc["reason"], "estop");
+  EXPECT_EQ(oc["phase_at_end"], "rotate");
+  ASSERT_TRUE(oc.contains("safety")) << oc.dump(2) << rig.rigd->output();
+  const json& sf = oc["safety"];
+  EXPECT_EQ(sf["trip"], "estop");
+  EXPECT_EQ(sf["stop_error"], "");
+  const double cycle_ms = sf["control_cycle_ms"];
+  const double line_to_ack_ms = sf["line_to_stop_acked_ms"];
+  const double line_t_s = sf["line_t_s"];
+  std::printf(
+      "HIL GPIO e-stop: line -> rigd saw it %.3f ms, -> stop acknowledged by the table %.3f ms "
+      "(control cycle %.1f ms; wall, CLOCK_MONOTONIC across processes)\n",
+      sf["line_to_detect_ms"].get<double>(), line_to_ack_ms, cycle_ms);
+  EXPECT_GT(line_to_ack_ms, 0.0);
+  EXPECT_LT(line_to_ack_ms, cycle_ms) << "the stop took longer than one control cycle";
+
+  // The table stops: its reported angles, in sensor time from the line's change.
+  const rig::Run rec = read_run(dir);
+  ASSERT_GE(rec.steps.size(), 1u);
+  ASSERT_FALSE(rec.table.empty());
+  EXPECT_GT(rec.imu.back().t_s, line_t_s);  // recorded through the e-stop
+  double last_moving_t = line_t_s;
+  for (size_t i = 1; i < rec.table.size(); ++i)
+    if (rec.table[i].t_s > line_t_s &&
+        (rec.table[i].angle_rad - rec.table[i - 1].angle_rad).norm() > 1e-9)
+      last_moving_t = rec.table[i].t_s;
+  const double scale = 200.0;
+  std::printf(
+      "HIL GPIO e-stop: table reported its last motion %.3f s sensor time after the line "
+      "(%.2f ms wall at time scale %.0f); rows to the end: %zu\n",
+      last_moving_t - line_t_s, 1e3 * (last_moving_t - line_t_s) / scale, scale, rec.table.size());
+  // The stop reached the table within one control cycle; it then decelerates
+  // (0.5 deg/s at 5 deg/s^2: 0.1 s) -- allow a generous 1 s sensor time.
+  EXPECT_LT(last_moving_t - line_t_s, 1.0);
+  const json st = rig.request({{"cmd", "status"}});
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["turntable"]["angles_deg"],
+            st["rig"]["turntable"]["angles_deg"]);
+  EXPECT_EQ(st["rig"]["gpio"]["trip"], "estop");
+}
+
+// GIVEN a run recording, rigd on the emulator's GPIO lines
+// WHEN the door interlock line opens (`rigsim gpio --interlock open`)
+// THEN the run aborts with reason "interlock", data kept
+TEST(Hil, GpioInterlockOpenAborts) {
+  RigFixture rig("hil-gpio-interlock");
+  rig.gpio_port = free_port();
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output() << rig.emulator->output();
+  Process watch({bin("rigctl"), "--socket", rig.socket().string(), "start", "--watch"},
+                rig.dir / "watch.out");
+  ASSERT_TRUE(rig.wait_run([](const json& r) { return r.value("steps_done", 0) >= 1; }));
+  auto [rc, out] = rig.rigsim_gpio({"--interlock", "open"});
+  ASSERT_EQ(rc, 0) << out;
+  const auto wrc = watch.wait(30s);
+  ASSERT_TRUE(wrc.has_value());
+  EXPECT_EQ(*wrc, 3) << watch.output();
+  EXPECT_NE(watch.output().find("aborted: interlock"), std::string::npos) << watch.output();
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc["reason"], "interlock");
+  ASSERT_TRUE(oc.contains("safety")) << oc.dump(2);
+  EXPECT_EQ(oc["safety"]["trip"], "interlock");
+  std::printf("HIL GPIO interlock: line -> stop acknowledged %.3f ms\n",
+              oc["safety"]["line_to_stop_acked_ms"].get<double>());
+  EXPECT_LT(oc["safety"]["line_to_stop_acked_ms"].get<double>(),
+            oc["safety"]["control_cycle_ms"].get<double>());
+  const rig::Run rec = read_run(dir);
+  EXPECT_GE(rec.steps.size(), 1u);
+  // The line closes again: `rigsim gpio` prints the state it set.
+  std::tie(rc, out) = rig.rigsim_gpio({"--interlock", "closed"});
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("interlock=1"), std::string::npos) << out;
+  std::tie(rc, out) = rig.rigsim_gpio({"--interlock", "ajar"});
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("use closed or open"), std::string::npos) << out;
+}
+
 }  // namespace
 }  // namespace rig::daemon::test

@@ -15,6 +15,7 @@
 #include "rig/sim/serve/can_server.h"
 #include "rig/sim/serve/canopen_serve.h"
 #include "rig/sim/serve/emulated_rig.h"
+#include "rig/sim/serve/gpio_server.h"
 #include "rig/sim/serve/modbus_slave.h"
 #include "rig/sim/serve/serve.h"
 
@@ -44,6 +45,7 @@ struct ServeArgs {
   std::string truth_out;
   double duration_s = 0.0;
   std::vector<std::string> canopen_faults;  ///< --canopen-fault, see canopen_serve.h
+  std::string gpio;  ///< rig-gpio/1 listen address ("" = no GPIO lines served)
 };
 
 int run_serve(const ServeArgs& a) {
@@ -103,6 +105,13 @@ int run_serve(const ServeArgs& a) {
   if (a.duration_s > 0)
     po.max_samples = static_cast<uint64_t>(std::ceil(a.duration_s * po.rate_hz));
   ImuPublisher pub(*bus, emulated_imu_on(table, table_mutex, s, serve_sub_seed(a.seed, 2)), po);
+  std::unique_ptr<GpioServer> gpio;
+  if (!a.gpio.empty()) {
+    gpio = std::make_unique<GpioServer>(a.gpio, sim_now);
+    gpio->start();
+    std::fprintf(stderr, "rigsim serve: GPIO lines (rig-gpio/1) on %s, port %u\n", a.gpio.c_str(),
+                 static_cast<unsigned>(gpio->port()));
+  }
   const auto wall0 = std::chrono::steady_clock::now();
   pub.start();
   std::fprintf(stderr,
@@ -115,21 +124,25 @@ int run_serve(const ServeArgs& a) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
     if (drives) drives->poll(sim_now());
     // The table's own inputs, for safety tests: SIGUSR1 asserts the e-stop,
-    // SIGUSR2 opens the door interlock (both latch until restart).
+    // SIGUSR2 opens the door interlock (both latch until restart). With
+    // --gpio the same button drives the GPIO line too, as one wired to both.
     if (g_estop && !estop) {
       estop = true;
+      if (gpio) gpio->set({.estop = true, .interlock = {}, .ready = {}}, "SIGUSR1");
       std::lock_guard lk(table_mutex);
       table.set_estop(true);
       std::fprintf(stderr, "rigsim serve: e-stop asserted (SIGUSR1)\n");
     }
     if (g_interlock_open && !interlock_open) {
       interlock_open = true;
+      if (gpio) gpio->set({.estop = {}, .interlock = false, .ready = {}}, "SIGUSR2");
       std::lock_guard lk(table_mutex);
       table.set_interlock(false);
       std::fprintf(stderr, "rigsim serve: interlock opened (SIGUSR2)\n");
     }
   }
   pub.stop();
+  if (gpio) gpio->stop();
   if (slave) slave->stop();
   if (drives) drives->stop();
   const double wall =
@@ -154,7 +167,7 @@ ServeCommand add_serve_command(CLI::App& app) {
       "Run the emulated rig on the real wires: the turntable answers the Modbus register map "
       "(proto/modbus-turntable.md), the IMU streams rig-imu-can/1 frames (proto/imu-can.md) at "
       "its rate in simulated time. Runs until SIGTERM/SIGINT (exit 0) or --duration-s; SIGUSR1 "
-      "asserts the table's e-stop, SIGUSR2 opens its interlock.");
+      "asserts the table's e-stop, SIGUSR2 opens its interlock (and the --gpio lines with them).");
   sub->add_option("--scenario", args->scenario,
                   "\"paper\" (built-in) or a scenario TOML file: site, turntable limits and "
                   "stop errors, IMU rate, true errors and noise")
@@ -189,6 +202,10 @@ ServeCommand add_serve_command(CLI::App& app) {
   sub->add_option("--duration-s,--duration", args->duration_s,
                   "stop after this much simulated time (s); 0 = until SIGTERM/SIGINT")
       ->capture_default_str();
+  sub->add_option("--gpio", args->gpio,
+                  "serve the rig's GPIO lines (e-stop, interlock, ready) on HOST:PORT, protocol "
+                  "rig-gpio/1 (proto/gpio-tcp.md); rigd reads them with gpio = \"sim:HOST:PORT\", "
+                  "`rigsim gpio HOST:PORT --estop on` drives them");
   sub->add_option("--canopen-fault", args->canopen_faults,
                   "with a canopen: turntable, inject a drive fault at a simulated time: "
                   "silence:AXIS@T (power lost) or emcy:AXIS:CODE@T (repeatable)");

@@ -69,6 +69,8 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   std::string status_line() const;
   /// Waits for the solver thread (daemon shutdown).
   void join();
+  /// Files a safety trip's latency record (outcome.json "safety").
+  void note_safety(const nlohmann::json& j) { safety_ = j; }
 
  private:
   double sensor_now() const;
@@ -110,6 +112,7 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   long peak_rss_kb_ = 0;
   std::thread solver_;
   nlohmann::json options_;
+  nlohmann::json safety_;
 };
 
 /// Steps of `plan`, rates and accelerations from `timing` where the plan has none.

@@ -3,6 +3,7 @@
 // (once per event, on the level, not an edge) and drives "rig ready".
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include "rig/drivers/gpio.h"
@@ -23,6 +24,9 @@ class SafetyGuard {
   SafetyTrip trip() const { return trip_; }
   uint64_t stops_sent() const { return stops_; }
   int restop_every = 20;
+  /// Completion of the stop_all() sent at a new trip (the driver's thread);
+  /// empty = none. For the e-stop latency measurement.
+  std::function<void(const std::string&)> on_stop_done;
 
  private:
   GpioLines& gpio_;

@@ -4,6 +4,7 @@
 //   CAN:        socketcan:IFACE               socketcand:HOST:PORT:BUS
 //               virtual:NAME  (in-process bus, tests)
 //   GPIO:       none | emulated | gpiochipN:estop=17,interlock=18,ready=20
+//               sim:HOST:PORT  (the emulator's lines, rig-gpio/1, proto/gpio-tcp.md)
 // Malformed strings throw rig::InputError naming the string and the fix.
 #pragma once
 
@@ -47,9 +48,11 @@ struct GpioLineSpec {
   bool wired() const { return offset >= 0; }
 };
 struct GpioSpec {
-  enum class Kind { none, emulated, chip };
+  enum class Kind { none, emulated, chip, sim };
   Kind kind = Kind::none;
   std::string chip;  ///< gpiochip0 or /dev/gpiochip0
+  std::string host;  ///< sim: the emulator's rig-gpio/1 server
+  uint16_t port = 0;
   GpioLineSpec estop, interlock, ready;
 };
 
