@@ -25,3 +25,14 @@ set_tests_properties(daemon_systemd_verify PROPERTIES SKIP_RETURN_CODE 77 TIMEOU
 
 add_test(NAME daemon_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(daemon_install PROPERTIES TIMEOUT 60)
+
+# CANopen turntable (issue 8): rigsim serve's CiA 402 drives + rigd (+ rigctl).
+# Fast: configuration and start-up errors. Slow: the full plan and faults mid-run.
+rig_add_gtest(canopen_daemon_tests canopen_daemon_test.cpp)
+target_link_libraries(canopen_daemon_tests PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(canopen_daemon_tests rigd rigsim)
+add_executable(canopen_hil_tests canopen_hil_test.cpp)
+target_link_libraries(canopen_hil_tests PRIVATE rig_calib GTest::gtest GTest::gtest_main)
+target_compile_definitions(canopen_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(canopen_hil_tests rigd rigctl rigsim rigcal)
+gtest_discover_tests(canopen_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 LABELS slow)
