@@ -127,7 +127,7 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
     const bool last = i + 1 == rd.end;
     // Close a block every block_s, and at the dwell start so the dwell's
     // sensitivity points start exactly there.
-    if (blk_dt >= opt.block_s || last || dwell_boundary) {
+    if (opt.sensitivities && (blk_dt >= opt.block_s || last || dwell_boundary)) {
       const Mat3 C_blk_end = nav.C_bn();
       const Mat3 C_mid = 0.5 * (C_blk_start + C_blk_end);
       const Vec3 w_b = blk_th / blk_dt, f_b = blk_dv / blk_dt;
@@ -147,13 +147,18 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
     }
   }
   out.fit = vfit.solve();
-  out.Phi = sfit.slope_sensitivity();
   if (n_sc > 1) {
     out.scatter.n = n_sc;
     out.scatter.dt_s = sum_dt / n_sc;
     out.scatter.var_dtheta = m2_th / (n_sc - 1);
     out.scatter.var_dv = m2_dv / (n_sc - 1);
   }
+
+  if (!opt.sensitivities) {
+    out.Phi.setZero();
+    return out;
+  }
+  out.Phi = sfit.slope_sensitivity();
 
   // 4. Noise model: the adjoint of the block recursion
   //      x_b = A_b x_{b-1} + B_b u_b,  x = [phi; dv],  u = [dtheta; dv] errors,
@@ -163,7 +168,15 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   using Mat6x3 = Eigen::Matrix<double, 6, 3>;
   Mat6x3 lambda = Mat6x3::Zero();
-  out.noise.resize(blocks.size() + 1);
+  // Pieces are built backwards: one alignment piece plus the blocks
+  // averaged over ~noise_piece_s each.
+  out.noise.reserve(
+      static_cast<size_t>((blocks.empty() ? 0.0 : blocks.back().t1 - blocks.front().t0) /
+                          std::max(opt.noise_piece_s, opt.block_s)) +
+      4);
+  out.noise.emplace_back();  // the alignment piece, filled below
+  Eigen::Matrix<double, 3, 6> piece_sum = Eigen::Matrix<double, 3, 6>::Zero();
+  double piece_t1 = blocks.empty() ? 0.0 : blocks.back().t1;
   const Mat3 I3 = Mat3::Identity();
   for (size_t b = blocks.size(); b-- > 0;) {
     const Block& k = blocks[b];
@@ -181,9 +194,15 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
     B.topLeftCorner<3, 3>() = -k.C;
     B.bottomLeftCorner<3, 3>() = -0.5 * d * k.F * k.C;
     B.bottomRightCorner<3, 3>() = k.C;
-    out.noise[b + 1] = NoiseInfluence{k.t0, k.t1, lambda.transpose() * B};
+    piece_sum += d * (lambda.transpose() * B);
+    if (piece_t1 - k.t0 >= opt.noise_piece_s || b == 0) {
+      out.noise.push_back(NoiseInfluence{k.t0, piece_t1, piece_sum / (piece_t1 - k.t0)});
+      piece_sum.setZero();
+      piece_t1 = k.t0;
+    }
     lambda = A.transpose() * lambda;
   }
+  std::reverse(out.noise.begin() + 1, out.noise.end());
   const AlignmentErrorMaps maps = alignment_error_maps(out.alignment, site);
   Eigen::Matrix<double, 3, 6> M;
   M << maps.M_w, maps.M_f;

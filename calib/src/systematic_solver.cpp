@@ -58,41 +58,60 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
   SystematicResult res;
   res.estimate = opt.initial;
   const auto names = param_names();
+  // The linearisation in use: each step's Phi and noise influences, the
+  // stacked Phi and the whitening factor of Cov(Y2).
+  std::vector<StepObservation> lin;
+  Eigen::MatrixXd Phi;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  bool relinearize = true;
+  double prev_worst = 0;
   for (int it = 1; it <= std::max(1, opt.max_iterations); ++it) {
     const Compensator comp(res.estimate);
-    std::vector<StepObservation> steps = observe_steps(run, comp, opt.step, opt.threads);
-    Eigen::MatrixXd Phi;
-    Eigen::VectorXd Y2;
-    stack_observations(steps, Phi, Y2);
-    // Generalised least squares with the noise model's Cov(Y2): whiten
-    // with its Cholesky factor. A tiny ridge keeps a noise-free run (R = 0)
-    // solvable; there the result is ordinary least squares.
+    StepOptions so = opt.step;
+    so.sensitivities = relinearize;
+    std::vector<StepObservation> steps = observe_steps(run, comp, so, opt.threads);
+    if (relinearize) {
+      lin = std::move(steps);
+      Eigen::VectorXd unused;
+      stack_observations(lin, Phi, unused);
+      if (opt.noise_model) {
+        // Generalised least squares with the noise model's Cov(Y2): whiten
+        // with its Cholesky factor. A tiny ridge keeps a noise-free run
+        // (R = 0) solvable; there the result is ordinary least squares.
+        res.q = estimate_noise_densities(lin);
+        Eigen::MatrixXd R = y2_noise_covariance(lin, res.q);
+        const double ridge = 1e-12 * R.trace() / R.rows() + 1e-30;
+        R.diagonal().array() += ridge;
+        llt.compute(R);
+      }
+      ++res.linearizations;
+    } else {
+      // Chord pass: new fits on the linearisation's Phi and Cov(Y2).
+      for (size_t k = 0; k < lin.size(); ++k) {
+        lin[k].alignment = steps[k].alignment;
+        lin[k].C_bn_dwell = steps[k].C_bn_dwell;
+        lin[k].fit = steps[k].fit;
+        lin[k].scatter = steps[k].scatter;
+      }
+    }
+    Eigen::VectorXd Y2(3 * static_cast<int>(lin.size()));
+    for (size_t k = 0; k < lin.size(); ++k) Y2.segment<3>(3 * k) = lin[k].fit.Y2();
     LeastSquaresResult ls;
-    double factor = 1.0;
     if (opt.noise_model) {
-      const NoiseDensities q = estimate_noise_densities(steps);
-      Eigen::MatrixXd R = y2_noise_covariance(steps, q);
-      const double ridge = 1e-12 * R.trace() / R.rows() + 1e-30;
-      R.diagonal().array() += ridge;
-      const Eigen::LLT<Eigen::MatrixXd> llt(R);
-      const Eigen::MatrixXd Pw = llt.matrixL().solve(Phi);
-      const Eigen::VectorXd yw = llt.matrixL().solve(Y2);
-      ls = solve_least_squares(Pw, yw);
+      ls = solve_least_squares(llt.matrixL().solve(Phi), llt.matrixL().solve(Y2));
       // The model gives the shape of Cov(Y2); its scale comes from the data:
       // the whitened residual variance (~1 when the model explains the
       // scatter), so unmodelled noise raises sigma and a pessimistic
       // density estimate lowers it.
-      factor = ls.s * ls.s;
       res.noise_model_factor = ls.s;
-      res.q = q;
     } else {
       ls = solve_least_squares(Phi, Y2);
-      factor = ls.s * ls.s;
     }
+    const double factor = ls.s * ls.s;
     if (ls.rank < kNumParams)
       throw InputError("the plan leaves " + join_names(ls.unobservable, names) +
                        " unobservable (rank " + std::to_string(ls.rank) + " of 21 from " +
-                       std::to_string(steps.size()) +
+                       std::to_string(lin.size()) +
                        " steps); add rotations that excite them or fix them from another source");
     // Y2 = Phi * (k_true - k_est): the update is the solution itself.
     const ParamVec dk = ls.x;
@@ -105,16 +124,23 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
     }
     res.rank = ls.rank;
     res.condition = ls.condition;
-    res.steps = std::move(steps);
     res.iterations = it;
     double worst = 0;
     bool small = true;
+    const bool was_chord = !relinearize;
+    relinearize = false;
     for (int i = 0; i < kNumParams; ++i) {
       const double floor = 1e-4 * param_unit_si(i);  // numerical floor for noise-free runs
+      const double sig = std::max(res.sigma[i], floor);
       const double thr = std::max(opt.tolerance_sigma * res.sigma[i], floor);
-      worst = std::max(worst, std::abs(dk[i]) / std::max(res.sigma[i], floor));
+      worst = std::max(worst, std::abs(dk[i]) / sig);
       if (std::abs(dk[i]) > thr) small = false;
+      if (std::abs(dk[i]) > opt.relinearize_sigma * sig) relinearize = true;
     }
+    // A chord pass that did not shrink the update tenfold means Phi is too
+    // far from the estimate's: relinearise (Gauss-Newton from here).
+    if (was_chord && worst > 0.1 * prev_worst) relinearize = true;
+    prev_worst = worst;
     res.update_over_sigma.push_back(worst);
     if (opt.progress) opt.progress(it, worst);
     if (small) {
@@ -122,6 +148,7 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
       break;
     }
   }
+  res.steps = std::move(lin);
   return res;
 }
 
@@ -129,6 +156,7 @@ std::string systematic_summary_json(const SystematicResult& r) {
   nlohmann::json extra;
   extra["iterations"] = r.iterations;
   extra["converged"] = r.converged;
+  extra["linearizations"] = r.linearizations;
   extra["rank"] = r.rank;
   extra["condition"] = r.condition;
   extra["residual_sigma_mps2"] = r.residual_sigma_mps2;

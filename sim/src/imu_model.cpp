@@ -11,9 +11,9 @@ ImuModel::ImuModel(const ImuErrors& errors, const ImuNoise& noise, uint64_t seed
   // Start the Gauss-Markov biases in their stationary distribution.
   for (int i = 0; i < 3; ++i) {
     if (noise_.gyro_bias_instability_radps > 0)
-      bg_gm_[i] = noise_.gyro_bias_instability_radps * normal_(rng_);
+      bg_gm_[i] = noise_.gyro_bias_instability_radps * rng_.normal();
     if (noise_.accel_bias_instability_mps2 > 0)
-      ba_gm_[i] = noise_.accel_bias_instability_mps2 * normal_(rng_);
+      ba_gm_[i] = noise_.accel_bias_instability_mps2 * rng_.normal();
   }
 }
 
@@ -37,18 +37,18 @@ void ImuModel::measure(double dt, Vec3& dtheta, Vec3& dv) {
   dtheta = applier_.dtheta(dtheta, dt);
   dv = applier_.dv(dv, dt);
   if (sg_ > 0)
-    for (int i = 0; i < 3; ++i) dtheta[i] += sg_ * normal_(rng_);
+    for (int i = 0; i < 3; ++i) dtheta[i] += sg_ * rng_.normal();
   if (sa_ > 0)
-    for (int i = 0; i < 3; ++i) dv[i] += sa_ * normal_(rng_);
+    for (int i = 0; i < 3; ++i) dv[i] += sa_ * rng_.normal();
   if (noise_.gyro_bias_instability_radps > 0) {
     dtheta += bg_gm_ * dt;
     for (int i = 0; i < 3; ++i)
-      bg_gm_[i] = phi_ * bg_gm_[i] + q_ * noise_.gyro_bias_instability_radps * normal_(rng_);
+      bg_gm_[i] = phi_ * bg_gm_[i] + q_ * noise_.gyro_bias_instability_radps * rng_.normal();
   }
   if (noise_.accel_bias_instability_mps2 > 0) {
     dv += ba_gm_ * dt;
     for (int i = 0; i < 3; ++i)
-      ba_gm_[i] = phi_ * ba_gm_[i] + q_ * noise_.accel_bias_instability_mps2 * normal_(rng_);
+      ba_gm_[i] = phi_ * ba_gm_[i] + q_ * noise_.accel_bias_instability_mps2 * rng_.normal();
   }
   if (noise_.dtheta_lsb_rad > 0)
     for (int i = 0; i < 3; ++i)

@@ -27,17 +27,18 @@ MonteCarloRun run_monte_carlo_case(const Scenario& s, uint64_t seed, int index,
   SolveOptions so;
   so.threads = 1;  // parallel over runs instead
   so.max_iterations = opt.max_iterations;
+  if (opt.separated) {
+    const SeparatedResult p = solve_separated(sink.run);
+    out.sep_error = p.estimate.k - truth;
+    out.sep_sigma = p.sigma;
+    if (opt.warm_start) so.initial = p.estimate;
+  }
   const SystematicResult r = solve_systematic(sink.run, so);
   out.sys_error = r.estimate.k - truth;
   out.sys_sigma = r.sigma;
   out.sys_iterations = r.iterations;
   out.sys_converged = r.converged;
   out.residual_sigma_mps2 = r.residual_sigma_mps2;
-  if (opt.separated) {
-    const SeparatedResult p = solve_separated(sink.run);
-    out.sep_error = p.estimate.k - truth;
-    out.sep_sigma = p.sigma;
-  }
   return out;
 }
 

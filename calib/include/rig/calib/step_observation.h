@@ -30,6 +30,13 @@ struct StepOptions {
   double min_dwell_s = 5.0;  ///< shorter dwells are refused
   double min_align_s = 5.0;  ///< shorter alignment windows are refused
   bool coning = true, sculling = true;
+  /// false: only align, navigate and fit Y2; Phi and the noise influences
+  /// are left empty (the solver's chord passes, see systematic_solver.h).
+  bool sensitivities = true;
+  /// Length of the pieces the noise influence is kept in (s): the block
+  /// influences are averaged over pieces of about this length (the white
+  /// noise covariance integral changes by < 1e-4 relative at 1 deg/s).
+  double noise_piece_s = 1.0;
 };
 
 /// How white sensor noise in a time interval reaches this step's Y2: per

@@ -1,6 +1,10 @@
 // The systematic calibration (calib/README.md "Solver"): iterate
 //   compensate with the estimate -> align -> navigate -> fit Y2 -> solve
 // until the update is below `tolerance_sigma` of the predicted sigma.
+// Phi and Cov(Y2) are recomputed only after a large update (a chord
+// iteration otherwise: they depend on the estimate through ppm-level
+// changes of the navigated trajectory), so a pass after the first small
+// update costs a navigation and a fit, not the error-model propagation.
 #pragma once
 
 #include <functional>
@@ -17,9 +21,16 @@ namespace rig {
 struct SolveOptions {
   StepOptions step;
   int max_iterations = 8;
-  double tolerance_sigma = 0.01;  ///< stop when every |update| < this * sigma
-  int threads = 0;                ///< 0: one per core
-  ImuErrors initial;              ///< starting estimate (zero by default)
+  /// Stop when every |update| < this * sigma (the estimate is then within
+  /// about 1e-3 of this of the fixed point: each pass contracts the error
+  /// ~1000-fold).
+  double tolerance_sigma = 0.05;
+  /// Recompute Phi and Cov(Y2) in the next pass when some |update| exceeds
+  /// this many sigma, or when a chord pass shrank the update less than
+  /// tenfold; 0: in every pass (Gauss-Newton).
+  double relinearize_sigma = 100.0;
+  int threads = 0;    ///< 0: one per core
+  ImuErrors initial;  ///< starting estimate (zero by default)
   /// Weight the observations with the white-noise model's Cov(Y2)
   /// (generalised least squares); false: ordinary least squares scaled by
   /// the residual scatter.
@@ -33,6 +44,7 @@ struct SystematicResult {
   ParamVec sigma;       ///< predicted 1-sigma, SI
   ParamMat covariance;  ///< SI
   int iterations = 0;
+  int linearizations = 0;  ///< passes that recomputed Phi and Cov(Y2)
   bool converged = false;
   std::vector<double> update_over_sigma;  ///< per iteration, max |dk_i| / sigma_i
   std::vector<StepObservation> steps;     ///< from the last iteration

@@ -5,10 +5,11 @@
 #pragma once
 
 #include <cstdint>
-#include <random>
+
 
 #include "rig/calib/imu_errors.h"
 #include "rig/calib/rotation.h"
+#include "rig/sim/normal_rng.h"
 
 namespace rig::sim {
 
@@ -40,8 +41,7 @@ class ImuModel {
  private:
   ErrorApplier applier_;
   ImuNoise noise_;
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  NormalRng rng_;
   Vec3 bg_gm_ = Vec3::Zero(), ba_gm_ = Vec3::Zero();        ///< Gauss-Markov states (rad/s, m/s^2)
   Vec3 rem_dtheta_ = Vec3::Zero(), rem_dv_ = Vec3::Zero();  ///< quantisation remainders
   double cached_dt_ = -1.0, sg_ = 0, sa_ = 0, phi_ = 1, q_ = 0;

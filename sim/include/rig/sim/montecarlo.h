@@ -21,6 +21,11 @@ struct MonteCarloOptions {
   uint64_t seed = 1;       ///< run i is emulated with seed + i
   bool separated = true;   ///< also solve by the separated method
   int max_iterations = 8;  ///< systematic solver iterations
+  /// Start the systematic iteration from the separated estimate (needs
+  /// `separated`): it is already within a few sigma, so the solver
+  /// converges in two navigation passes instead of four. The converged
+  /// result does not depend on the start (update < tolerance * sigma).
+  bool warm_start = true;
   /// Called after each finished run (from a worker, serialised): (done, total).
   std::function<void(int, int)> progress;
 };

@@ -7,13 +7,13 @@
 #include <array>
 #include <cstdint>
 #include <limits>
-#include <random>
 
 #include "rig/calib/rotation.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/table_axes.h"
 #include "rig/calib/units.h"
 #include "rig/sim/motion_profile.h"
+#include "rig/sim/normal_rng.h"
 
 namespace rig::sim {
 
@@ -135,14 +135,13 @@ class Turntable {
   };
   void brake(int axis);
   double quantise(double angle_rad) const;
-  double draw_stop_error() { return cfg_.stop_error_sigma_rad * normal_(rng_); }
+  double draw_stop_error() { return cfg_.stop_error_sigma_rad * rng_.normal(); }
 
   TurntableConfig cfg_;
   std::array<AxisState, kNumAxes> ax_{};
   double now_s_ = 0.0;
   bool estopped_ = false;
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  NormalRng rng_;
 };
 
 }  // namespace rig::sim
