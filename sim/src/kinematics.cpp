@@ -24,16 +24,20 @@ IncrementIntegrator::IncrementIntegrator(const Site& site, Geometry geometry,
       w_ie_n_(site.w_ie_n()),
       g_mps2_(site.gravity_mps2) {}
 
-void IncrementIntegrator::eval(const Vec3& angle, const Vec3& rate, Vec3& w_ib_b, Vec3& f_b) const {
-  const Mat3 Ry_inn = Ry(angle[2]);
-  Mat3 M;  // middle * inner gimbal rotation
+void IncrementIntegrator::eval(const Vec3& angle, const Vec3& rate, Vec3& w_ib_b, Vec3& f_b) {
+  if (angle[1] != gimbal_middle_rad_ || angle[2] != gimbal_inner_rad_) {
+    gimbal_middle_rad_ = angle[1];
+    gimbal_inner_rad_ = angle[2];
+    gimbal_Ry_inn_ = Ry(angle[2]);
+    gimbal_M_ = (geometry_ == Geometry::horizontal ? Rz(angle[1]) : Rx(angle[1])) * gimbal_Ry_inn_;
+  }
+  const Mat3& Ry_inn = gimbal_Ry_inn_;
+  Mat3 M = gimbal_M_;  // middle * inner gimbal rotation
   Vec3 w;
   if (geometry_ == Geometry::horizontal) {
-    M = Rz(angle[1]) * Ry_inn;
     w = M.transpose() * Vec3(rate[0], 0, 0) + Ry_inn.transpose() * Vec3(0, 0, rate[1]);
     M = (R_psi0_ * Rx(angle[0])) * M;
   } else {
-    M = Rx(angle[1]) * Ry_inn;
     w = M.transpose() * Vec3(0, 0, rate[0]) + Ry_inn.transpose() * Vec3(rate[1], 0, 0);
     M = (R_psi0_ * Rz(angle[0])) * M;
   }
@@ -43,8 +47,7 @@ void IncrementIntegrator::eval(const Vec3& angle, const Vec3& rate, Vec3& w_ib_b
   f_b = f_b_at_rest(M, g_mps2_);
 }
 
-void IncrementIntegrator::rates_at(const Turntable& table, double t, Vec3& w_ib_b,
-                                   Vec3& f_b) const {
+void IncrementIntegrator::rates_at(const Turntable& table, double t, Vec3& w_ib_b, Vec3& f_b) {
   eval(table.true_angles(t), table.true_rates(t), w_ib_b, f_b);
 }
 

@@ -3,6 +3,8 @@
 // f_b over a sample interval. See sim/README.md "Kinematics".
 #pragma once
 
+#include <limits>
+
 #include "rig/calib/earth.h"
 #include "rig/calib/rotation.h"
 #include "rig/calib/run_format.h"
@@ -24,7 +26,8 @@ inline Vec3 f_b_at_rest(const Mat3& C_bn, double gravity_mps2) {
 /// Integrates the true increments over (t0, t1]: splits the interval at the
 /// axes' profile breakpoints and integrates each piece by 4-point
 /// Gauss-Legendre on the closed-form angles; when nothing moves it uses the
-/// constant closed form (cached attitude). Allocates nothing.
+/// constant closed form (cached attitude). Allocates nothing; one per thread
+/// (it caches the gimbal rotations).
 class IncrementIntegrator {
  public:
   IncrementIntegrator(const Site& site, Geometry geometry, double base_azimuth_rad);
@@ -41,15 +44,21 @@ class IncrementIntegrator {
   }
 
   /// w_ib_b (rad/s) and f_b (m/s^2) at time t_s.
-  void rates_at(const Turntable& table, double t_s, Vec3& w_ib_b, Vec3& f_b) const;
+  void rates_at(const Turntable& table, double t_s, Vec3& w_ib_b, Vec3& f_b);
 
  private:
-  void eval(const Vec3& angle_rad, const Vec3& rate_radps, Vec3& w_ib_b, Vec3& f_b) const;
+  void eval(const Vec3& angle_rad, const Vec3& rate_radps, Vec3& w_ib_b, Vec3& f_b);
 
   Geometry geometry_;
   Mat3 R_psi0_;    ///< Rz(psi0)
   Vec3 w_ie_n_;    ///< Earth rate, nav (rad/s)
   double g_mps2_;  ///< gravity magnitude (m/s^2)
+  // The middle and inner gimbal rotations for the last (middle, inner)
+  // angles: a rotation about the outer axis alone re-uses them, which saves
+  // two of three sin/cos pairs per quadrature point.
+  double gimbal_middle_rad_ = std::numeric_limits<double>::quiet_NaN();
+  double gimbal_inner_rad_ = std::numeric_limits<double>::quiet_NaN();
+  Mat3 gimbal_Ry_inn_ = Mat3::Identity(), gimbal_M_ = Mat3::Identity();
   // Static fast-path cache.
   bool cache_valid_ = false;
   Vec3 cache_angle_rad_ = Vec3::Zero();
