@@ -8,7 +8,8 @@ namespace rig::drivers {
 
 namespace {
 constexpr std::string_view kForm =
-    "canopen:<CAN transport>:outer=NODE,middle=NODE,inner=NODE[,cpr=COUNTS] with NODE in "
+    "canopen:<CAN transport>:outer=NODE,middle=NODE,inner=NODE[,cpr=COUNTS][,hb_timeout_ms=MS] "
+    "with NODE in "
     "1..127 (e.g. canopen:socketcan:can0:outer=1,middle=2,inner=3 or "
     "canopen:socketcand:127.0.0.1:29536:can0:outer=1,middle=2,inner=3)";
 
@@ -33,7 +34,7 @@ CanopenSpec parse_canopen_spec(std::string_view s) {
   }
   if (nodes.empty()) fail(s, "no node ids after the bus");
   std::array<bool, kNumAxes> given{};
-  bool cpr_given = false;
+  bool cpr_given = false, hb_given = false;
   size_t pos = 0;
   while (pos <= nodes.size()) {
     const size_t comma = std::min(nodes.find(',', pos), nodes.size());
@@ -53,10 +54,19 @@ CanopenSpec parse_canopen_spec(std::string_view s) {
       cpr_given = true;
       continue;
     }
+    if (name == "hb_timeout_ms") {
+      if (hb_given) fail(s, "hb_timeout_ms given twice");
+      if (!num || v < 50 || v > 60000)
+        fail(s, "hb_timeout_ms \"" + val + "\" is not a heartbeat timeout in 50..60000 ms");
+      out.heartbeat_timeout_ms = static_cast<uint32_t>(v);
+      hb_given = true;
+      continue;
+    }
     int axis = -1;
     for (Axis a : kAxes)
       if (name == axis_name(a)) axis = static_cast<int>(a);
-    if (axis < 0) fail(s, "unknown field \"" + name + "\" (outer, middle, inner, cpr)");
+    if (axis < 0)
+      fail(s, "unknown field \"" + name + "\" (outer, middle, inner, cpr, hb_timeout_ms)");
     if (given[axis]) fail(s, name + " given twice");
     if (!num || v < 1 || v > 127)
       fail(s, "node id \"" + val + "\" of the " + name + " axis is not a number in 1..127");
@@ -81,6 +91,7 @@ std::string to_string(const CanopenSpec& s) {
     r += std::string(axis_name(a)) + "=" + std::to_string(s.node[static_cast<int>(a)]) +
          (a == Axis::inner ? "" : ",");
   if (s.counts_per_rev) r += ",cpr=" + std::to_string(s.counts_per_rev);
+  if (s.heartbeat_timeout_ms) r += ",hb_timeout_ms=" + std::to_string(s.heartbeat_timeout_ms);
   return r;
 }
 

@@ -57,12 +57,15 @@ struct CanopenTurntable::Impl {
     bool rate_mode = false;  ///< last RPDO was RPDO2
     int32_t target_vel = 0;
     std::string fault_detail;  ///< EMCY or heartbeat loss text ("" none)
+    bool rebooted = false;     ///< boot-up seen after start-up (latched)
   };
   std::array<Axis402, kNumAxes> ax;
   Clock::time_point t0 = Clock::now();
 
   Impl(CanopenSpec s, CanopenOptions o) : spec(std::move(s)), opt(std::move(o)) {
     what = to_string(spec);
+    if (spec.heartbeat_timeout_ms)
+      opt.heartbeat_timeout = std::chrono::milliseconds(spec.heartbeat_timeout_ms);
     if (!opt.log)
       opt.log = [](const std::string& m) { std::fprintf(stderr, "canopen: %s\n", m.c_str()); };
   }
@@ -170,7 +173,17 @@ struct CanopenTurntable::Impl {
     ev.emcy = [this](int i, const co::Emcy& e) { on_emcy(i, e); };
     ev.heartbeat_lost = [this](int i) { on_heartbeat_lost(i); };
     ev.boot_up = [this](int i) {
-      if (started) opt.log(master->node_name(i) + ": boot-up seen (the drive restarted)");
+      bool running = false;
+      {
+        std::lock_guard lk(m);
+        running = started;
+      }
+      if (!running) return;
+      // Its PDO mapping and heartbeat settings are gone: the axis is not ours.
+      ax[i].rebooted = true;
+      ax[i].fault_detail = "drive restarted (boot-up seen): " + master->node_name(i) +
+                           " lost its configuration; restart rigd to configure it again";
+      opt.log(ax[i].fault_detail);
     };
     ev.cycle = [this](bool complete) { publish(complete); };
     MasterTiming t{opt.sync_period, opt.heartbeat_period, opt.heartbeat_timeout, opt.sdo_timeout,
@@ -335,9 +348,12 @@ struct CanopenTurntable::Impl {
       a.moving = n.velocity_counts_s != 0;
       a.homed = true;
       a.limit = n.error_code == co::kEmcySoftwareLimit;
-      a.fault = n.lost || d == DriveState::fault || d == DriveState::fault_reaction_active;
+      a.fault =
+          n.lost || x.rebooted || d == DriveState::fault || d == DriveState::fault_reaction_active;
       if (n.lost)
         a.fault_code = co::kEmcyHeartbeat;
+      else if (x.rebooted)
+        a.fault_code = co::kEmcyGeneric;
       else if (a.fault)
         a.fault_code = n.error_code ? n.error_code : co::kEmcyGeneric;
       else
@@ -434,6 +450,10 @@ struct CanopenTurntable::Impl {
   void do_clear_faults() {
     for (int i = 0; i < kNumAxes; ++i) {
       NodeImage& n = master->node(i);
+      if (ax[i].rebooted)
+        throw DriverError(axis_what(i) +
+                          ": the drive restarted and lost its configuration; "
+                          "reconnect (restart rigd) to configure it again");
       if (n.lost) {
         if (Clock::now() - n.last_heartbeat > opt.heartbeat_timeout)
           throw DriverError(axis_what(i) + ": still no heartbeat; cannot clear");

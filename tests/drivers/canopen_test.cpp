@@ -168,6 +168,9 @@ TEST(CanopenSpec, ParsesNodesAndNamesBadFields) {
   s = parse_canopen_spec("canopen:socketcan:can0:inner=9,outer=7,middle=8,cpr=1000000");
   EXPECT_EQ(s.node[0], 7);
   EXPECT_EQ(s.counts_per_rev, 1000000u);
+  s = parse_canopen_spec("canopen:virtual:b:outer=1,middle=2,inner=3,hb_timeout_ms=2000");
+  EXPECT_EQ(s.heartbeat_timeout_ms, 2000u);
+  EXPECT_EQ(to_string(s), "canopen:virtual:b:outer=1,middle=2,inner=3,hb_timeout_ms=2000");
   auto err = [](const char* t) { return error_of([&] { parse_canopen_spec(t); }); };
   EXPECT_NE(err("canopen:socketcan:can0:outer=1,middle=2,inner=300")
                 .find("node id \"300\" of the inner axis is not a number in 1..127"),
@@ -395,4 +398,26 @@ TEST(CanopenEmulator, DriveThatLosesTheMasterStops) {
   ASSERT_TRUE(wait_for([&] { return tt->state()[Axis::outer].fault; }, 2s));
   EXPECT_EQ(tt->state()[Axis::outer].fault_code, co::kEmcyHeartbeat);
   EXPECT_TRUE(wait_for([&] { return !tt->state()[Axis::outer].moving; }, 5s));
+}
+
+// GIVEN a connected table WHEN the outer drive restarts (an NMT reset by
+// someone else here) THEN the driver faults the axis "drive restarted" and
+// clear_faults refuses it (its PDO configuration is gone)
+TEST(CanopenDriver, DriveRestartMidRunFaultsTheAxis) {
+  Rig rig("co-reboot");
+  rig.start();
+  Log log;
+  CanopenOptions o;
+  o.log = log.sink();
+  CanopenTurntable tt(parse_canopen_spec(rig.spec()), o);
+  tt.connect();
+  auto other = VirtualCanBus::get("co-reboot")->open();
+  other->send(co::nmt_frame(co::NmtCommand::reset_node, 1));
+  ASSERT_TRUE(wait_for([&] { return tt.state()[Axis::outer].fault; }, 2s));
+  EXPECT_NE(tt.state()[Axis::outer].fault_text().find("drive restarted (boot-up seen)"),
+            std::string::npos);
+  EXPECT_TRUE(log.contains("node 1 (outer axis) lost its configuration"));
+  EXPECT_NE(sync_cmd([&](Completion c) { tt.clear_faults(c); }).find("restart rigd"),
+            std::string::npos);
+  EXPECT_FALSE(tt.state()[Axis::middle].fault);
 }

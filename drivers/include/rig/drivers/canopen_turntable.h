@@ -5,6 +5,7 @@
 //
 //   canopen:socketcan:can0:outer=1,middle=2,inner=3
 //   canopen:socketcand:127.0.0.1:29536:can0:outer=1,middle=2,inner=3[,cpr=16777216]
+//          [,hb_timeout_ms=500]
 //
 // All bus traffic runs on one worker thread (connect() runs the start-up on
 // the caller's thread before starting it), as the Turntable contract asks.
@@ -27,11 +28,12 @@ struct CanopenSpec {
   CanSpec can;                           ///< the bus
   std::array<uint8_t, kNumAxes> node{};  ///< node id of the outer, middle, inner drive (1..127)
   uint32_t counts_per_rev = 0;           ///< position counts per axis revolution; 0 = read 0x608F
+  uint32_t heartbeat_timeout_ms = 0;     ///< "hb_timeout_ms=" (ms); 0 = CanopenOptions' value
 };
 
 /// True if `s` names a canopen turntable ("canopen:...").
 bool is_canopen_spec(std::string_view s);
-/// Parses "canopen:<CAN transport>:outer=N,middle=N,inner=N[,cpr=N]".
+/// Parses "canopen:<CAN transport>:outer=N,middle=N,inner=N[,cpr=N][,hb_timeout_ms=N]".
 /// Throws InputError naming the field and the fix.
 CanopenSpec parse_canopen_spec(std::string_view s);
 std::string to_string(const CanopenSpec& s);
