@@ -11,3 +11,11 @@ set_tests_properties(vcan_test_virtual_bus PROPERTIES TIMEOUT 60)
 add_test(NAME vcan_qemu_socketcan
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_vcan_qemu.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/vcan_test)
 set_tests_properties(vcan_qemu_socketcan PROPERTIES SKIP_RETURN_CODE 77 LABELS qemu TIMEOUT 400)
+# CANopen turntable on vcan0 in qemu (issue 8): rigd runs the full plan against
+# rigsim serve's CiA 402 drives, IMU on the same bus; candump must show NMT,
+# SYNC, PDO and heartbeat traffic (tests/can/canopen_vcan_guest.sh).
+add_test(NAME vcan_qemu_canopen_hil
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_vcan_qemu.sh --canopen-hil
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(vcan_qemu_canopen_hil PROPERTIES SKIP_RETURN_CODE 77 LABELS "qemu;slow"
+                     TIMEOUT 900 ENVIRONMENT RIG_QEMU_TIMEOUT=840)

@@ -8,6 +8,10 @@
 # then print the candump lines and "RIG-VCAN-RESULT rc=N" and power off.
 #
 #   run_vcan_qemu.sh PATH/TO/vcan_test [vcan_test args...]
+#   run_vcan_qemu.sh --canopen-hil BIN_DIR
+# The second form (issue 8) runs canopen_vcan_guest.sh instead: rigd runs the
+# equal-interval plan against rigsim serve's CiA 402 drives on vcan0 (IMU on
+# the same bus), rigctl watches, candump must show NMT, SYNC, PDO, heartbeats.
 #
 # Exit: the test's rc; 77 (skip) only if qemu cannot start (no qemu, no
 # kernel, no modules, no busybox); 1 if the guest gave no result.
@@ -21,9 +25,18 @@ skip() {
 }
 
 [ $# -ge 1 ] || {
-  echo "usage: $0 PATH/TO/vcan_test [args...]" >&2
+  echo "usage: $0 PATH/TO/vcan_test [args...] | --canopen-hil BIN_DIR" >&2
   exit 2
 }
+MODE=vcan
+if [ "$1" = "--canopen-hil" ]; then
+  MODE=canopen
+  BIN_DIR=$(readlink -f "${2:-}")
+  set -- "$BIN_DIR/rigsim"
+  for b in rigsim rigd rigctl; do
+    [ -x "$BIN_DIR/$b" ] || { echo "FAIL: $BIN_DIR/$b not found or not executable"; exit 1; }
+  done
+fi
 TEST_BIN=$(readlink -f "$1")
 shift
 TEST_ARGS="$*"
@@ -111,6 +124,11 @@ fi
 exit \$rc
 EOF
 chmod +x "$ROOT/guest-test.sh"
+if [ "$MODE" = canopen ]; then
+  cp "$(dirname "$(readlink -f "$0")")/canopen_vcan_guest.sh" "$ROOT/guest-test.sh"
+  mkdir -p "$ROOT/rig-bin"
+  cp "$BIN_DIR/rigsim" "$BIN_DIR/rigd" "$BIN_DIR/rigctl" "$ROOT/rig-bin/" || skip "cannot copy rig binaries"
+fi
 # The test program travels in the initramfs: the guest mounts a tmpfs over
 # the host's /tmp, where a checkout (and so the binary) may live.
 cp "$TEST_BIN" "$ROOT/rig-test-bin" || skip "cannot copy $TEST_BIN into the initramfs"
@@ -137,6 +155,12 @@ mount -t proc proc /host/proc && mount -t sysfs sys /host/sys && mount -t devtmp
   mount -t tmpfs tmp /host/tmp || { echo "cannot mount proc/sys/dev/tmp in the host root"; result 91; }
 cp /guest-test.sh /host/tmp/guest-test.sh 2>/dev/null || cat /guest-test.sh >/host/tmp/guest-test.sh
 cat /rig-test-bin >/host/tmp/rig-test-bin && chmod +x /host/tmp/rig-test-bin || { echo "cannot copy the test program"; result 93; }
+if [ -d /rig-bin ]; then
+  mkdir -p /host/tmp/rig-bin
+  for f in /rig-bin/*; do
+    cat "$f" >"/host/tmp/rig-bin/${f##*/}" && chmod +x "/host/tmp/rig-bin/${f##*/}" || result 93
+  done
+fi
 echo "RIG-INIT modules loaded; creating vcan0"
 # The host's iproute2 first (busybox ip may lack "type vcan").
 if chroot /host /bin/ip link add dev vcan0 type vcan; then
@@ -158,9 +182,11 @@ chmod +x "$ROOT/init"
 
 echo "qemu: kernel $KERNEL, test $TEST_BIN $TEST_ARGS (software emulation, no network)"
 LOG=$WORK/console.log
+SMP=1
+[ "$MODE" = canopen ] && SMP=${RIG_QEMU_SMP:-2}  # rigsim, rigd, candump at once
 start=$(date +%s)
 timeout "${RIG_QEMU_TIMEOUT:-300}" "$QEMU" \
-  -machine pc -accel tcg -m 1024 -nographic -no-reboot -nic none \
+  -machine pc -accel tcg -m 1024 -smp "$SMP" -nographic -no-reboot -nic none \
   -monitor none -serial stdio \
   -kernel "$KERNEL" -initrd "$WORK/initramfs.cpio" \
   -append "console=ttyS0 quiet panic=-1" \
