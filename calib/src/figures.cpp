@@ -1,5 +1,5 @@
 // gnuplot figures; see figures.h.
-#include "figures.h"
+#include "rig/calib/figures.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,7 @@
 
 #include "rig/calib/units.h"
 
-namespace rig::rigcal {
+namespace rig::calib {
 namespace {
 
 std::string quoted(const std::string& s) {
@@ -159,4 +159,4 @@ std::vector<Series> histogram_with_normal(const std::vector<double>& values, dou
   return out;
 }
 
-}  // namespace rig::rigcal
+}  // namespace rig::calib

@@ -460,7 +460,8 @@ Calibration read_calibration(const fs::path& p) {
   return c;
 }
 
-void write_calibration(const fs::path& file, const Calibration& c, const std::string& extra) {
+namespace {
+json calibration_json(const Calibration& c, const std::string& extra) {
   json j = {{"format", "rig-calibration/1"}, {"method", c.method}};
   json params = json::object(), sigma = json::object();
   for (int i = 0; i < kNumParams; ++i) {
@@ -474,6 +475,16 @@ void write_calibration(const fs::path& file, const Calibration& c, const std::st
     for (auto it = e.begin(); it != e.end(); ++it)
       if (!j.contains(it.key())) j[it.key()] = it.value();
   }
+  return j;
+}
+}  // namespace
+
+std::string calibration_json_text(const Calibration& c, const std::string& extra) {
+  return calibration_json(c, extra).dump();
+}
+
+void write_calibration(const fs::path& file, const Calibration& c, const std::string& extra) {
+  const json j = calibration_json(c, extra);
   const fs::path tmp = file.string() + ".tmp";
   {
     std::ofstream out(tmp);

@@ -132,6 +132,7 @@ Config parse_config(const std::string& text, const std::string& where) {
     s.num("imu_rate_hz", c.imu_rate_hz, 0.0, 10000.0, false, "Hz");
     s.num("imu_timeout_s", c.imu_timeout_s, 0.0, 60.0, false, "s");
     s.num("table_poll_s", c.table_poll_s, 0.0, 1.0, false, "s");
+    s.num("table_rate_hz", c.table_rate_hz, 10.0, 1000.0, true, "Hz");
     s.num("preflight_s", c.preflight_s, 0.0, 600.0, false, "s");
     s.num("connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
     s.finish();

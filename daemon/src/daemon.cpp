@@ -74,6 +74,7 @@ struct Daemon::Impl {
   std::vector<std::weak_ptr<Session>> watchers;
   std::string last_status;
   std::chrono::steady_clock::time_point last_status_at{};
+  std::chrono::microseconds table_poll_us{0};
 
   // ---- start-up -------------------------------------------------------------
   void open_listeners() {
@@ -180,6 +181,7 @@ struct Daemon::Impl {
     }
     if (seq && !seq->done()) seq->tick(trip);
     const auto now = std::chrono::steady_clock::now();
+    adapt_table_poll();  // cheap: a few loads; a run may start right after the rig is up
     if (now - last_status_at > 1s) {
       last_status_at = now;
       const std::string s = status_line();
@@ -213,6 +215,28 @@ struct Daemon::Impl {
                  j["trip"].get<std::string>(), ms(at - trip_seen_at), from_line,
                  err.empty() ? "" : " (error: " + err + ")");
     if (seq) seq->note_safety(j);
+  }
+
+  /// One table poll is one table.csv row: poll at table_rate_hz in sensor
+  /// time, i.e. faster when the IMU's clock outruns the wall (an emulator
+  /// at a time scale), never slower than table_poll_s (wall).
+  void adapt_table_poll() {
+    if (!table || !stream) return;
+    const double scale = stream->health().time_scale;
+    double period_s = cfg.table_poll_s;
+    if (scale > 0) period_s = std::min(period_s, 1.0 / (cfg.table_rate_hz * scale));
+    const auto us = std::chrono::microseconds(std::lround(period_s * 1e6));
+    if (us == table_poll_us) return;
+    // Small changes of the measured scale are not worth a log line.
+    const bool log = table_poll_us.count() == 0 ||
+                     std::abs(static_cast<double>(us.count() - table_poll_us.count())) >
+                         0.2 * static_cast<double>(table_poll_us.count());
+    if (!log && us > table_poll_us) return;
+    table_poll_us = us;
+    table->set_poll_period(us);
+    if (log)
+      spdlog::info("turntable: polling every {} us (time scale {:.1f}, {:.0f} rows per sensor s)",
+                   us.count(), scale, cfg.table_rate_hz);
   }
 
   std::string status_line() const {

@@ -36,6 +36,7 @@ ImuStream::ImuStream(drivers::ImuSource& src, double rate_hz, const Site& site)
 
 ImuStream::~ImuStream() {
   stop();
+  if (subscribed_) subscribed_->on_state(nullptr);
 }
 
 void ImuStream::start() {
@@ -49,6 +50,17 @@ void ImuStream::stop() {
 }
 
 void ImuStream::begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table) {
+  if (table && table != subscribed_) {
+    // Every poll, on the driver's thread, into the ring (no lock, no allocation).
+    table->on_state([feed = feed_](const drivers::TurntableState& st) {
+      if (!feed->wanted.load(std::memory_order_acquire)) return;
+      PollRing::Entry e;
+      e.polled_ns = ns_of(st.polled_at);
+      e.angle_rad = Vec3(st.axis[0].angle_rad, st.axis[1].angle_rad, st.axis[2].angle_rad);
+      if (!feed->ring.push(e)) feed->dropped.fetch_add(1, std::memory_order_relaxed);
+    });
+    subscribed_ = table;
+  }
   std::lock_guard lk(mb_m_);
   mb_writer_ = std::move(w);
   mb_table_ = table;
@@ -118,8 +130,10 @@ void ImuStream::take_mailbox() {
     if (mb_begin_) {
       writer_ = std::move(mb_writer_);
       table_ = mb_table_;
-      table_polls_ = 0;
       table_last_t_ = -std::numeric_limits<double>::infinity();
+      for (PollRing::Entry e; feed_->ring.pop(e);) {
+      }  // polls from before this run
+      feed_->wanted.store(table_ != nullptr, std::memory_order_release);
       mb_begin_ = false;
       step_ = LiveStep{};  // the new run's step 1 is a new step
       aligned_ = false;
@@ -169,6 +183,7 @@ void ImuStream::take_mailbox() {
     }
     writer_.reset();
     table_ = nullptr;
+    feed_->wanted.store(false, std::memory_order_release);
     end(err);
   }
 }
@@ -233,6 +248,7 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
   samples_.store(samples_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   last_t_.store(t, std::memory_order_relaxed);
   last_rx_ns_.store(ns_of(now), std::memory_order_relaxed);
+  newest_rx_ns_ = ns_of(r.rx_time);
   if (std::isnan(win_t0_)) {
     win_t0_ = t;
     win_wall0_ = now;
@@ -280,14 +296,17 @@ void ImuStream::run() {
     for (size_t i = 0; i < n; ++i) on_sample(buf[i], now);
     if (!writer_) continue;
     try {
-      // Table rows, stamped with the sensor time of the newest sample.
+      // Table rows: every poll since the last batch, each stamped with the
+      // sensor time of its instant, mapped through the newest sample.
       if (table_ && n > 0) {
-        const drivers::TurntableState st = table_->state();
-        if (st.polls != table_polls_ && t_prev_ > table_last_t_) {
-          table_polls_ = st.polls;
-          table_last_t_ = t_prev_;
-          writer_->append_table(
-              t_prev_, Vec3(st.axis[0].angle_rad, st.axis[1].angle_rad, st.axis[2].angle_rad));
+        const double scale = time_scale_.load(std::memory_order_relaxed);
+        const double k = scale > 0 ? scale : 1.0;  // sensor s per wall s
+        for (PollRing::Entry e; feed_->ring.pop(e);) {
+          const double t = std::min(
+              t_prev_, t_prev_ - k * 1e-9 * static_cast<double>(newest_rx_ns_ - e.polled_ns));
+          if (!(t > table_last_t_)) continue;  // two polls on one sensor instant: keep the first
+          table_last_t_ = t;
+          writer_->append_table(t, e.angle_rad);
         }
       }
       if (now - last_flush_ >= std::chrono::milliseconds(250)) {

@@ -8,7 +8,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "rig/calib/figures.h"
 #include "rig/calib/report.h"
+#include "rig/calib/run_figures.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
@@ -375,6 +377,31 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
   });
 }
 
+std::string report_figures(const Run& run, const fs::path& dir, const std::string& id) {
+  if (!calib::gnuplot_available())
+    return "figures: not drawn: gnuplot not found on PATH (install gnuplot-nox, or see "
+           "setup.sh); the text above is the whole report\n";
+  std::string out = "figures:\n";
+  const fs::path figs = dir / "figures";
+  std::error_code ec;
+  fs::create_directories(figs, ec);
+  auto draw = [&](const char* name, const char* what, auto&& make) {
+    try {
+      calib::write_figure(figs / name, make());
+      out += "  figures/" + std::string(name) + ": " + what + "\n";
+    } catch (const std::exception& e) {
+      out += "  figures/" + std::string(name) + ": not drawn: " + e.what() + "\n";
+    }
+  };
+  draw("dwell_fits.png", "velocity error of each dwell (uncompensated) with its fit", [&] {
+    return calib::dwell_fit_figure(
+        run, Compensator{}, "run " + id + ": dwell velocity error and fit (before calibration)");
+  });
+  draw("table_angles.png", "reported turntable angles over the run",
+       [&] { return calib::table_angles_figure(run, "run " + id + ": turntable angles"); });
+  return out;
+}
+
 void Sequencer::solve_worker() {
   json result = {{"solve", "failed"}};
   std::string summary;
@@ -402,15 +429,12 @@ void Sequencer::solve_worker() {
                          parameter_table(sys.estimate.k, sys.sigma) + "\n";
     try {
       const SeparatedResult sep = solve_separated(run);
-      json p, s;
-      for (int i = 0; i < kNumParams; ++i) {
-        p[std::string(kParamNames[i])] = sep.estimate.k[i];
-        s[std::string(kParamNames[i])] = sep.sigma[i];
-      }
-      extra["separated"] = {{"format", "rig-calibration/1"},
-                            {"method", "separated"},
-                            {"parameters", p},
-                            {"sigma", s}};
+      Calibration sep_cal;
+      sep_cal.method = "separated";
+      sep_cal.parameters = sep.estimate;
+      sep_cal.sigma = sep.sigma;
+      sep_cal.has_sigma = true;
+      extra["separated"] = json::parse(calibration_json_text(sep_cal));
       report += "separated calibration (trusts the turntable's angles)\n" +
                 parameter_table(sep.estimate.k, sep.sigma) + "\n";
     } catch (const std::exception& e) {
@@ -418,6 +442,7 @@ void Sequencer::solve_worker() {
       report += std::string("separated calibration: not possible: ") + e.what() + "\n";
     }
     write_calibration(dir_ / "calibration.json", cal, extra.dump());
+    report += report_figures(run, dir_, id_);
     {
       std::ofstream o(dir_ / "report.txt");
       o << report;

@@ -2,6 +2,7 @@
 
 #include <modbus/modbus.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <condition_variable>
@@ -82,15 +83,20 @@ struct ModbusTurntable::Impl {
   std::deque<Cmd> queue;
   bool stopping = false;
   bool started = false;
+  bool poll_changed = false;  ///< set_poll_period() wakes the worker (under m)
   TurntableState st;
   std::string ident;
   std::function<void(const TurntableState&)> state_cb;
   std::thread worker;
 
-  modbus_t* ctx = nullptr;  // worker thread only (and connect() before it starts)
+  std::atomic<int64_t> poll_us{0};  ///< poll period (wall us); set_poll_period() changes it
+  modbus_t* ctx = nullptr;          // worker thread only (and connect() before it starts)
   uint16_t refresh_counter = 0;
+  std::chrono::steady_clock::time_point refreshed_at{};  ///< last watchdog refresh (worker)
 
-  Impl(TurntableSpec s, ModbusOptions o) : spec(std::move(s)), opt(o), what(to_string(spec)) {}
+  Impl(TurntableSpec s, ModbusOptions o) : spec(std::move(s)), opt(o), what(to_string(spec)) {
+    poll_us = std::chrono::duration_cast<std::chrono::microseconds>(opt.poll_period).count();
+  }
 
   ~Impl() {
     {
@@ -211,8 +217,13 @@ struct ModbusTurntable::Impl {
       read(static_cast<uint16_t>(mb::axis_base(i) + mb::kAxActualPos),
            static_cast<int>(ax[i].size()), ax[i].data(),
            "read " + std::string(axis_name(static_cast<Axis>(i))) + " axis");
-    if (opt.watchdog_timeout.count() > 0)
+    // The watchdog wants a write at least every timeout: refresh at a tenth
+    // of it, not at every poll (back-to-back polls would double the traffic).
+    const auto now = std::chrono::steady_clock::now();
+    if (opt.watchdog_timeout.count() > 0 && now - refreshed_at >= opt.watchdog_timeout / 10) {
       write1(mb::kRegWatchdogRefresh, ++refresh_counter, "refresh watchdog");
+      refreshed_at = now;
+    }
     TurntableState s;
     {
       std::lock_guard lk(m);
@@ -319,11 +330,13 @@ struct ModbusTurntable::Impl {
           ++st.errors;
         }
         lk.lock();
-        next_poll += opt.poll_period;
-        if (next_poll < clock::now()) next_poll = clock::now() + opt.poll_period;
+        const std::chrono::microseconds period{poll_us.load(std::memory_order_relaxed)};
+        next_poll += period;
+        if (next_poll < clock::now()) next_poll = clock::now() + period;
         continue;
       }
-      cv.wait_until(lk, next_poll, [&] { return stopping || !queue.empty(); });
+      cv.wait_until(lk, next_poll, [&] { return stopping || !queue.empty() || poll_changed; });
+      poll_changed = false;
     }
   }
 
@@ -484,6 +497,16 @@ TurntableState ModbusTurntable::state() const {
 void ModbusTurntable::on_state(std::function<void(const TurntableState&)> cb) {
   std::lock_guard lk(impl_->m);
   impl_->state_cb = std::move(cb);
+}
+
+void ModbusTurntable::set_poll_period(std::chrono::microseconds period) {
+  auto& I = *impl_;
+  I.poll_us = std::max<int64_t>(0, period.count());
+  {
+    std::lock_guard lk(I.m);
+    I.poll_changed = true;
+  }
+  I.cv.notify_all();
 }
 
 std::unique_ptr<Turntable> open_turntable(std::string_view spec) {

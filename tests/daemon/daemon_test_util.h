@@ -199,7 +199,7 @@ struct RigFixture {
   fs::path dir;
   int modbus_port = 0, can_port = 0;
   int gpio_port = 0;  ///< > 0: the emulator serves its GPIO lines here and rigd reads them (sim:)
-  double time_scale = 200, imu_rate_hz = 100;
+  double time_scale = 100, imu_rate_hz = 100;
   std::string plan_extra;  ///< extra [plan] lines
   std::string rig_extra;   ///< extra [rig] lines
   std::string control_extra;

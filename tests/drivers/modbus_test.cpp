@@ -259,3 +259,40 @@ TEST(ModbusTurntable, RtuOverAPtyPair) {
   waitpid(pid, nullptr, 0);
   std::filesystem::remove_all(dir);
 }
+
+// GIVEN the emulated table on loopback Modbus TCP
+// WHEN the driver polls back to back, then at a set period
+// THEN it reaches the rate rigd needs for table.csv at a high time scale
+//      (throughput printed), and set_poll_period() takes effect at once
+TEST(ModbusTurntable, PollThroughputOverLoopbackAndSetPollPeriod) {
+  Rig rig(tcp_spec(47));
+  ModbusOptions o;
+  o.poll_period = std::chrono::milliseconds(20);
+  ModbusTurntable tt(parse_turntable_spec(rig.spec), o);
+  tt.connect();
+  auto polls_over = [&tt](std::chrono::milliseconds span) {
+    const uint64_t p0 = tt.state().polls;
+    const auto t0 = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(span);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return static_cast<double>(tt.state().polls - p0) / s;
+  };
+  const double slow = polls_over(500ms);
+  tt.set_poll_period(std::chrono::microseconds(0));
+  const double fast = polls_over(1000ms);
+  tt.set_poll_period(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(50ms);
+  const double back = polls_over(500ms);
+  // One poll = 4 reads (global block, three axis blocks); the watchdog write
+  // rides along at most every tenth of its timeout.
+  std::printf(
+      "Modbus TCP loopback: %.0f polls/s back to back (%.0f requests/s, %.1f us per poll); "
+      "%.1f polls/s at 20 ms, %.1f after going back\n",
+      fast, 4 * fast + 10, 1e6 / fast, slow, back);
+  EXPECT_NEAR(slow, 50.0, 10.0);
+  EXPECT_NEAR(back, 50.0, 10.0);
+  // Not a benchmark: a floor that still fails if back-to-back polling is
+  // broken (Debug + sanitizers on two shared cores stay above it).
+  EXPECT_GT(fast, 4 * slow);
+  EXPECT_EQ(tt.state().errors, 0u);
+}

@@ -1,14 +1,14 @@
-// Figures for rigcal's study commands: a generated gnuplot script (data
-// inline, next to the PNG, so a figure can be re-rendered or restyled by
-// hand) run through gnuplot. Fails with a clear message when gnuplot is
-// missing.
+// Figures (rigcal's study commands, rigd's end-of-run report): a generated
+// gnuplot script (data inline, next to the PNG, so a figure can be
+// re-rendered or restyled by hand) run through gnuplot. Fails with a clear
+// message when gnuplot is missing.
 #pragma once
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
-namespace rig::rigcal {
+namespace rig::calib {
 
 enum class SeriesStyle { lines, points, boxes, dashed };
 
@@ -43,4 +43,4 @@ void write_figure(const std::filesystem::path& png, const Figure& fig);
 std::vector<Series> histogram_with_normal(const std::vector<double>& values, double sigma,
                                           int bins = 20);
 
-}  // namespace rig::rigcal
+}  // namespace rig::calib

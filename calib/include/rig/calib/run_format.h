@@ -124,5 +124,8 @@ Calibration read_calibration(const std::filesystem::path& file);
 /// as additional top-level keys (a JSON object text, may be empty).
 void write_calibration(const std::filesystem::path& file, const Calibration& c,
                        const std::string& extra_json_object = "");
+/// The rig-calibration/1 document write_calibration() writes, as compact
+/// JSON text (e.g. to embed one calibration inside another file).
+std::string calibration_json_text(const Calibration& c, const std::string& extra_json_object = "");
 
 }  // namespace rig

@@ -32,7 +32,8 @@ struct Config {
   std::string gpio = "none";
   double imu_rate_hz = 200.0;       ///< nominal IMU sample rate (Hz)
   double imu_timeout_s = 0.5;       ///< no sample for this long (wall s) = dropout
-  double table_poll_s = 0.02;       ///< turntable state poll period (wall s)
+  double table_poll_s = 0.02;       ///< slowest turntable state poll period (wall s)
+  double table_rate_hz = 20.0;      ///< table.csv rows per sensor second to aim for (Hz, >= 10)
   double preflight_s = 2.0;         ///< IMU stream checked over this much sensor time (s)
   double connect_timeout_s = 10.0;  ///< give up on the rig at start-up after this (wall s)
   // [site]

@@ -97,6 +97,37 @@ struct LiveFit {
   Vec3 Y2 = Vec3::Constant(kNaN);  ///< live dwell velocity slope, ENU (m/s^2)
 };
 
+/// Turntable polls handed from the driver's thread to the acquisition
+/// thread: single producer, single consumer, fixed size, no allocation.
+class PollRing {
+ public:
+  struct Entry {
+    int64_t polled_ns = 0;          ///< steady_clock at the poll (ns)
+    Vec3 angle_rad = Vec3::Zero();  ///< outer, middle, inner as reported (rad)
+  };
+  static constexpr size_t kSize = 4096;
+  /// Producer; drops the entry when the consumer is kSize behind.
+  bool push(const Entry& e) noexcept {
+    const size_t h = head_.load(std::memory_order_relaxed);
+    if (h - tail_.load(std::memory_order_acquire) >= kSize) return false;
+    buf_[h % kSize] = e;
+    head_.store(h + 1, std::memory_order_release);
+    return true;
+  }
+  /// Consumer.
+  bool pop(Entry& e) noexcept {
+    const size_t t = tail_.load(std::memory_order_relaxed);
+    if (t == head_.load(std::memory_order_acquire)) return false;
+    e = buf_[t % kSize];
+    tail_.store(t + 1, std::memory_order_release);
+    return true;
+  }
+
+ private:
+  std::array<Entry, kSize> buf_{};
+  std::atomic<size_t> head_{0}, tail_{0};
+};
+
 class ImuStream {
  public:
   ImuStream(drivers::ImuSource& src, double rate_hz, const Site& site);
@@ -105,8 +136,10 @@ class ImuStream {
   void stop();
 
   // Mailbox, from any thread; the acquisition thread applies it at its next batch.
-  /// Starts recording into `w`; `table` (may be null) gives table.csv rows.
-  /// Resets the latency histogram.
+  /// Starts recording into `w`; `table` (may be null) gives table.csv rows:
+  /// one per poll, stamped with the sensor time of the poll's instant (the
+  /// newest sample's t_s less the wall time since the poll, times the
+  /// measured time scale). Resets the latency histogram.
   void begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table);
   void set_step(const LiveStep& s);
   void append_step(const StepWindow& w);
@@ -146,7 +179,15 @@ class ImuStream {
   // Acquisition-thread state.
   std::unique_ptr<RunWriter> writer_;
   drivers::Turntable* table_ = nullptr;
-  uint64_t table_polls_ = 0;
+  drivers::Turntable* subscribed_ = nullptr;  ///< the table whose on_state feeds polls_
+  /// Shared with the driver's on_state callback, which may outlive us briefly.
+  struct PollFeed {
+    PollRing ring;
+    std::atomic<bool> wanted{false};  ///< the driver thread pushes only while recording
+    std::atomic<uint64_t> dropped{0};
+  };
+  std::shared_ptr<PollFeed> feed_ = std::make_shared<PollFeed>();
+  int64_t newest_rx_ns_ = 0;  ///< wall arrival of the newest sample (acquisition thread)
   double table_last_t_ = -std::numeric_limits<double>::infinity();
   std::chrono::steady_clock::time_point last_flush_{};
   LiveStep step_;

@@ -4,6 +4,8 @@
 //   outcome.json    the final marker: {"state": "completed"|"aborted", "reason", ...};
 //                   a directory without it, not being recorded now, is "interrupted"
 //   calibration.json, report.txt, summary.txt   written after the end-of-run solve
+//   figures/dwell_fits.png, figures/table_angles.png (+ .gp scripts)   the report's
+//                   figures, drawn with gnuplot; report.txt says so or why not
 #pragma once
 
 #include <filesystem>

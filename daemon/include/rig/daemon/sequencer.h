@@ -119,5 +119,10 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
 std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& timing);
 /// Resident set size of this process (kB).
 long resident_kb();
+/// The end-of-run report's figures, drawn into `dir`/figures with gnuplot:
+/// dwell_fits.png (each dwell's velocity error with its fit) and
+/// table_angles.png. Returns the report's "figures:" lines, or a note
+/// saying why none were drawn (gnuplot missing); never throws.
+std::string report_figures(const Run& run, const std::filesystem::path& dir, const std::string& id);
 
 }  // namespace rig::daemon

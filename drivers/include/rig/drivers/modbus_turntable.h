@@ -14,8 +14,8 @@ namespace rig::drivers {
 struct ModbusOptions {
   proto::WordOrder word_order = proto::WordOrder::high_first;
   int slave_id = 1;
-  std::chrono::milliseconds response_timeout{250};   ///< per request
-  std::chrono::milliseconds poll_period{50};         ///< state poll and watchdog refresh
+  std::chrono::milliseconds response_timeout{250};  ///< per request
+  std::chrono::milliseconds poll_period{50};  ///< state poll, watchdog refresh; 0 = back to back
   std::chrono::milliseconds watchdog_timeout{1000};  ///< written to the table; 0 = off
   int connect_attempts = 3;                          ///< by connect(); then forever in background
   std::chrono::milliseconds backoff_initial{100};
@@ -39,6 +39,7 @@ class ModbusTurntable final : public Turntable {
   void clear_faults(Completion done) override;
   TurntableState state() const override;
   void on_state(std::function<void(const TurntableState&)> cb) override;
+  void set_poll_period(std::chrono::microseconds period) override;
 
  private:
   struct Impl;

@@ -86,6 +86,10 @@ class Turntable {
   virtual TurntableState state() const = 0;
   /// Called on the driver's thread after every poll.
   virtual void on_state(std::function<void(const TurntableState&)> cb) = 0;
+  /// Changes the state poll period (wall time; 0 = back to back, as fast
+  /// as the link answers), from any thread. Drivers whose state arrives on
+  /// a bus clock of their own may ignore it.
+  virtual void set_poll_period(std::chrono::microseconds period) { (void)period; }
 };
 
 /// Opens the turntable named by a transport string (modbus-tcp:, modbus-rtu:,
