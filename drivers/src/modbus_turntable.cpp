@@ -83,7 +83,8 @@ struct ModbusTurntable::Impl {
   std::deque<Cmd> queue;
   bool stopping = false;
   bool started = false;
-  bool poll_changed = false;  ///< set_poll_period() wakes the worker (under m)
+  bool poll_changed = false;        ///< set_poll_period() wakes the worker (under m)
+  std::atomic<bool> urgent{false};  ///< a priority command (stop) waits: cut the poll short
   TurntableState st;
   std::string ident;
   std::function<void(const TurntableState&)> state_cb;
@@ -213,10 +214,13 @@ struct ModbusTurntable::Impl {
     uint16_t g[mb::kGlobalEnd - mb::kRegEstop];
     read(mb::kRegEstop, static_cast<int>(std::size(g)), g, "read global status");
     std::array<uint16_t, mb::kAxReadEnd - mb::kAxActualPos> ax[kNumAxes];
-    for (int i = 0; i < kNumAxes; ++i)
+    for (int i = 0; i < kNumAxes; ++i) {
+      // A stop waits behind at most one request: drop this poll's snapshot.
+      if (urgent.load(std::memory_order_acquire)) return;
       read(static_cast<uint16_t>(mb::axis_base(i) + mb::kAxActualPos),
            static_cast<int>(ax[i].size()), ax[i].data(),
            "read " + std::string(axis_name(static_cast<Axis>(i))) + " axis");
+    }
     // The watchdog wants a write at least every timeout: refresh at a tenth
     // of it, not at every poll (back-to-back polls would double the traffic).
     const auto now = std::chrono::steady_clock::now();
@@ -301,6 +305,7 @@ struct ModbusTurntable::Impl {
       }
       if (!queue.empty()) {
         Cmd c = std::move(queue.front());
+        urgent.store(false, std::memory_order_release);
         queue.pop_front();
         lk.unlock();
         std::string err;
@@ -348,10 +353,12 @@ struct ModbusTurntable::Impl {
       return;
     }
     Cmd c{std::move(step), std::move(op), std::move(done)};
-    if (priority)
+    if (priority) {
       queue.push_front(std::move(c));
-    else
+      urgent.store(true, std::memory_order_release);
+    } else {
       queue.push_back(std::move(c));
+    }
     lk.unlock();
     cv.notify_all();
   }
