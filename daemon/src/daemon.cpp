@@ -173,9 +173,10 @@ struct Daemon::Impl {
     if (guard) {
       const bool ok = rig_ready && stream && stream->health().since_last_s < cfg.imu_timeout_s;
       const drivers::SafetyTrip was = trip;
+      const auto read_at = std::chrono::steady_clock::now();  // before the stop is sent
       trip = guard->poll(ok);
       if (was == drivers::SafetyTrip::none && trip != drivers::SafetyTrip::none) {
-        trip_seen_at = std::chrono::steady_clock::now();
+        trip_seen_at = read_at;
         trip_line_change = gpio->last_change();
       }
     }
