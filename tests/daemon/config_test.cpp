@@ -96,6 +96,22 @@ TEST(Config, BadTransportStringsAreNamed) {
   EXPECT_NE(error_of("[rig]\ngpio = \"gpio17\"\n").find("[rig] gpio"), std::string::npos);
 }
 
+// GIVEN the table-rate and GPIO keys WHEN read THEN good values land,
+// bad ones name the key and the range (rig-run/1 asks >= 10 Hz)
+TEST(Config, TableRateAndSimGpioAreChecked) {
+  const Config c =
+      parse_config("[rig]\ntable_rate_hz = 50\ngpio = \"sim:127.0.0.1:1503\"\n", "t.toml");
+  EXPECT_DOUBLE_EQ(c.table_rate_hz, 50.0);
+  EXPECT_EQ(c.gpio, "sim:127.0.0.1:1503");
+  EXPECT_DOUBLE_EQ(parse_config("", "t.toml").table_rate_hz, 20.0);
+  EXPECT_NE(error_of("[rig]\ntable_rate_hz = 5\n").find("[rig] table_rate_hz: = 5 is out of range"),
+            std::string::npos)
+      << error_of("[rig]\ntable_rate_hz = 5\n");
+  EXPECT_NE(error_of("[rig]\ngpio = \"sim:localhost\"\n").find("sim needs HOST:PORT"),
+            std::string::npos)
+      << error_of("[rig]\ngpio = \"sim:localhost\"\n");
+}
+
 TEST(Config, TcpNeedsAReadableToken) {
   EXPECT_NE(error_of("[control]\ntcp = \"127.0.0.1:7700\"\n").find("[control] token_file"),
             std::string::npos);

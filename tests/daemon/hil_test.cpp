@@ -1,6 +1,7 @@
 // Hardware-in-loop: the emulated rig (rigsim serve --scenario paper: Modbus turntable,
 // IMU on socketcand, known errors), rigd and rigctl as separate processes
-// on loopback, time scale 200, 20 s windows, 100 Hz IMU.
+// on loopback, time scale 100, 20 s windows, 100 Hz IMU (the RSS test: time
+// scale 500, 50 Hz, 4000 s dwells).
 #include <sys/socket.h>
 #include <sys/un.h>
 
