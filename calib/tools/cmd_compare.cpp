@@ -123,6 +123,7 @@ int cmd_compare(const CompareArgs& a) {
   const ParamVec p_sys = paper::table2_systematic(), p_sep = paper::table2_separated();
   std::printf("Table 2, seed %llu: calibration error = estimate - preset (%s)\n",
               static_cast<unsigned long long>(a.seed), s.name.c_str());
+  std::printf("%s\n", noise_line(s).c_str());
   std::printf("%-5s %-6s %10s |%11s%11s%8s |%11s%11s\n", "param", "unit", "preset", "systematic",
               "separated", "better", "paper sys", "paper sep");
   int sys_better = 0, compared = 0;

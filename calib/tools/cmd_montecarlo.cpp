@@ -121,8 +121,9 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
       r.seconds * (a.jobs > 0 ? a.jobs : std::thread::hardware_concurrency()) / a.runs,
       not_converged);
   std::printf(
-      "noise convention: white noise given as the 1-sigma of the 1-s average (sim/imu_model.h);"
-      "\nthe paper's Table 3 beside ours for reference only (see the report for its reading)\n");
+      "%s;\nthe paper's Table 3 beside ours: see calib/README.md \"Noise convention and the "
+      "paper's figures\"\n",
+      noise_line(s).c_str());
   nlohmann::json j;
   j["runs"] = a.runs;
   j["parameters"] = stats_json(r.systematic);

@@ -57,6 +57,12 @@ void write_series(const std::filesystem::path& file, const StaticNavTest& t) {
   if (!out.flush()) throw InputError("cannot write " + file.string());
 }
 
+void write_json(const std::filesystem::path& file, const nlohmann::json& j) {
+  std::ofstream out(file);
+  out << j.dump(2) << '\n';
+  if (!out.flush()) throw InputError("cannot write " + file.string());
+}
+
 void write_figures(const std::filesystem::path& dir, const std::vector<Case>& cases, double hours) {
   Figure att;
   att.title = "Static navigation, " + col(hours, 0, 1) + " h: attitude error per calibration";
@@ -145,6 +151,7 @@ int cmd_navtest(const NavtestArgs& a) {
   std::printf("static navigation, %.3g h after %.0f s alignment, %.0f Hz, %s (seed %llu)\n",
               a.hours, cfg.align_s, s.imu_rate_hz, s.name.c_str(),
               static_cast<unsigned long long>(a.seed));
+  std::printf("%s\n", noise_line(s).c_str());
   std::printf("%-16s %12s %12s %12s %12s\n", "case", "att_x\"max", "att_y\"max", "att_z'max",
               "vel max m/s");
   nlohmann::json j;
@@ -160,6 +167,34 @@ int cmd_navtest(const NavtestArgs& a) {
                           {"vel_max_mps", m.vel_h_mps}};
     write_series(dir / ("navtest_" + c.name + ".csv"), *c.test);
   }
+  // Every case sees the same noise: the difference from the truth case is
+  // what the calibration itself adds (maxima over the 10-s series points).
+  const Case& truth = cases[1];
+  nlohmann::json jd;
+  jd["reference"] = "truth";
+  jd["cases"] = nlohmann::json::object();
+  std::printf("\ncalibration-induced (this case minus the truth case, same noise):\n");
+  std::printf("%-16s %12s %12s %12s %12s\n", "case", "d_att_x\"", "d_att_y\"", "d_att_z'",
+              "d_vel m/s");
+  for (const Case& c : cases) {
+    if (&c == &truth) continue;
+    const auto& ps = c.test->series();
+    const auto& pt = truth.test->series();
+    Vec3 dphi_max = Vec3::Zero();
+    double dv_max = 0;
+    for (size_t k = 0; k < std::min(ps.size(), pt.size()); ++k) {
+      dphi_max = dphi_max.cwiseMax((ps[k].phi_n - pt[k].phi_n).cwiseAbs());
+      dv_max = std::max(dv_max, (ps[k].v_n - pt[k].v_n).head<2>().norm());
+    }
+    std::printf("%-16s %s %s %s %s\n", c.name.c_str(), col(dphi_max.x() / kArcsec, 12, 3).c_str(),
+                col(dphi_max.y() / kArcsec, 12, 3).c_str(),
+                col(dphi_max.z() / kArcmin, 12, 3).c_str(), col(dv_max, 12, 4).c_str());
+    jd["cases"][c.name] = {{"att_x_max_arcsec", dphi_max.x() / kArcsec},
+                           {"att_y_max_arcsec", dphi_max.y() / kArcsec},
+                           {"att_z_max_arcmin", dphi_max.z() / kArcmin},
+                           {"vel_max_mps", dv_max}};
+  }
+  write_json(dir / "navtest_vs_truth.json", jd);
   if (a.scenario == "paper")
     std::printf("paper (24 h): systematic %.0f\" %.1f' %.1f m/s; separated %.0f\" %.1f' %.1f m/s\n",
                 paper::kNavSystematic.att_xy_max_arcsec, paper::kNavSystematic.att_z_max_arcmin,
@@ -167,11 +202,7 @@ int cmd_navtest(const NavtestArgs& a) {
                 paper::kNavSeparated.att_z_max_arcmin, paper::kNavSeparated.vel_max_mps);
   std::printf("%.2f s for %zu case(s) on %d thread(s): %.2f s per calibration\n", secs,
               cases.size(), jobs, secs / static_cast<double>(cases.size()));
-  {
-    std::ofstream out(dir / "navtest.json");
-    out << j.dump(2) << '\n';
-    if (!out.flush()) throw InputError("cannot write " + (dir / "navtest.json").string());
-  }
+  write_json(dir / "navtest.json", j);
   if (!a.no_figures) write_figures(dir, cases, a.hours);
   return kExitOk;
 }

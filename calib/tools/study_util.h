@@ -40,6 +40,18 @@ inline StudySetup prepare_study(const std::string& scenario, const std::string& 
   return st;
 }
 
+/// One line stating the white noise the study runs with, in the 1-s-average
+/// convention, and how the scenario gave it.
+inline std::string noise_line(const sim::Scenario& s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "white noise: %.4g ug, %.4g deg/h as the 1-sigma of the 1-s average (scenario "
+                "given as %s)",
+                s.noise.accel_sigma_1s_mps2 / kMicroG, s.noise.gyro_sigma_1s_radps / kDegPerHour,
+                std::string(sim::noise_convention_name(s.noise_convention)).c_str());
+  return buf;
+}
+
 /// "[#####.....]  37/100  12.3 s" on stderr, redrawn in place.
 class ProgressBar {
  public:

@@ -33,6 +33,10 @@ ImuErrors paper_preset_errors() {
   return e;
 }
 
+std::string_view noise_convention_name(NoiseConvention c) {
+  return c == NoiseConvention::per_sample ? "per_sample" : "one_second_average";
+}
+
 Scenario paper_scenario() {
   Scenario s;
   s.name = "paper";
@@ -198,7 +202,22 @@ Scenario parse_scenario_text(const std::string& text, const std::string& file,
       if (auto v = ns.non_negative("bias_correlation_s", true)) s.noise.bias_correlation_s = *v;
       if (auto v = ns.non_negative("dtheta_lsb_rad")) s.noise.dtheta_lsb_rad = *v;
       if (auto v = ns.non_negative("dv_lsb_mps")) s.noise.dv_lsb_mps = *v;
+      if (auto v = ns.string("convention")) {
+        if (*v == "one_second_average")
+          s.noise_convention = NoiseConvention::one_second_average;
+        else if (*v == "per_sample")
+          s.noise_convention = NoiseConvention::per_sample;
+        else
+          ns.fail("convention",
+                  "= \"" + *v + "\" is unknown; use \"one_second_average\" or \"per_sample\"");
+      }
       ns.finish();
+      if (s.noise_convention == NoiseConvention::per_sample) {
+        // sigma of the 1-s average of rate_hz independent samples.
+        const double k = 1.0 / std::sqrt(s.imu_rate_hz * 1.0);
+        s.noise.gyro_sigma_1s_radps *= k;
+        s.noise.accel_sigma_1s_mps2 *= k;
+      }
     }
     sec.finish();
   }

@@ -131,6 +131,29 @@ TEST(Scenario, BadInputNamesFileKeyAndFix) {
   EXPECT_NE(error_of("[site\n").find("scn.toml:1"), std::string::npos);
 }
 
+TEST(Scenario, PerSampleNoiseConventionIsConvertedToOneSecondAverages) {
+  // GIVEN the paper read per sample (10 ug, 0.01 deg/h per 200-Hz sample)
+  // WHEN loaded THEN the 1-s-average sigma is sqrt(200) times smaller, the
+  // convention is kept for reporting, and nothing else differs from paper
+  const Scenario p = paper_scenario();
+  const Scenario s =
+      read_scenario_file(std::string(RIG_SIM_SCENARIO_DIR) + "/paper-per-sample.toml");
+  EXPECT_EQ(s.noise_convention, NoiseConvention::per_sample);
+  EXPECT_NEAR(s.noise.accel_sigma_1s_mps2, p.noise.accel_sigma_1s_mps2 / std::sqrt(200.0), 1e-18);
+  EXPECT_NEAR(s.noise.gyro_sigma_1s_radps, p.noise.gyro_sigma_1s_radps / std::sqrt(200.0), 1e-22);
+  EXPECT_EQ(s.errors.k, p.errors.k);
+  EXPECT_EQ(s.stop_error_sigma_rad, p.stop_error_sigma_rad);
+  // The conversion uses the file's own rate, wherever rate_hz is written.
+  const Scenario q = parse_scenario_text(
+      "[imu.noise]\nconvention = \"per_sample\"\naccel_ug = 10\n[imu]\nrate_hz = 400\n", "q.toml",
+      ".");
+  EXPECT_NEAR(q.noise.accel_sigma_1s_mps2, 10 * kMicroG / 20.0, 1e-18);
+  EXPECT_NE(
+      error_of("[imu.noise]\nconvention = \"per_second\"\n")
+          .find("imu.noise.convention = \"per_second\" is unknown; use \"one_second_average\""),
+      std::string::npos);
+}
+
 TEST(Scenario, PlanFileIsResolvedRelativeToTheScenario) {
   const auto dir = testing::temp_dir("scn");
   testing::write_text(dir / "p.toml",

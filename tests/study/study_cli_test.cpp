@@ -93,6 +93,17 @@ TEST(CompareAndNavtestCli, TruthNavigatesBetterThanNone) {
   for (const char* k : {"att_x_max_arcsec", "att_y_max_arcsec", "att_z_max_arcmin", "vel_max_mps"})
     EXPECT_LT(c["truth"][k].get<double>(), c["none"][k].get<double>()) << k;
   EXPECT_LT(c["systematic"]["vel_max_mps"].get<double>(), c["none"]["vel_max_mps"].get<double>());
+  // navtest_vs_truth.json: the same keys for each case but truth, as the
+  // difference from the truth case under the same noise; the systematic
+  // calibration adds less heading error than none at all.
+  const nlohmann::json d = read_json(out / "navtest_vs_truth.json");
+  EXPECT_EQ(d.at("reference"), "truth");
+  ASSERT_EQ(d.at("cases").size(), 3u);
+  EXPECT_FALSE(d["cases"].contains("truth"));
+  EXPECT_LT(d["cases"]["systematic"]["att_z_max_arcmin"].get<double>(),
+            d["cases"]["none"]["att_z_max_arcmin"].get<double>());
+  EXPECT_LE(d["cases"]["systematic"]["vel_max_mps"].get<double>(),
+            c["systematic"]["vel_max_mps"].get<double>() + c["truth"]["vel_max_mps"].get<double>());
   EXPECT_TRUE(std::filesystem::exists(out / "navtest_truth.csv"));
   EXPECT_TRUE(is_png(out / "navtest_attitude.png"));
   EXPECT_TRUE(is_png(out / "navtest_velocity.png"));

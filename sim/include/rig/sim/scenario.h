@@ -7,6 +7,7 @@
 #include <array>
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "rig/calib/earth.h"
 #include "rig/calib/imu_errors.h"
@@ -20,6 +21,14 @@ namespace rig::sim {
 inline constexpr double kMinImuRateHz = 50.0;
 inline constexpr double kMaxImuRateHz = 2000.0;
 inline constexpr double kMinTableReportHz = 10.0;
+
+/// Readings of a white-noise figure such as "10 ug (1 sigma)":
+/// one_second_average: the 1-sigma of the output averaged over 1 s
+///   (numerically the density in ug/sqrt(Hz), deg/h/sqrt(Hz));
+/// per_sample: the 1-sigma of each sample's rate at the IMU's rate, i.e.
+///   sigma_1s = sigma_sample / sqrt(rate_hz * 1 s).
+enum class NoiseConvention { one_second_average, per_sample };
+std::string_view noise_convention_name(NoiseConvention c);
 
 struct Scenario {
   std::string name = "paper";
@@ -41,7 +50,10 @@ struct Scenario {
   // IMU.
   double imu_rate_hz = 200.0;  ///< 50..2000 Hz
   ImuErrors errors;            ///< the true 21 errors (SI)
-  ImuNoise noise;              ///< random and output errors
+  ImuNoise noise;              ///< random and output errors (white noise as 1-s averages)
+  /// How the scenario file gave the white noise (imu.noise.convention);
+  /// `noise` holds it converted to the 1-s-average convention either way.
+  NoiseConvention noise_convention = NoiseConvention::one_second_average;
   // Plan.
   calib::Plan plan;
   calib::PlanTiming timing;
