@@ -50,6 +50,41 @@ TEST(SystematicSolver, NoiseFreePaperPlanRecoversTruth) {
   EXPECT_GT(worst, 1.0) << "one pass should not be enough with 0.7 deg/h gyro biases";
 }
 
+// GIVEN a noisy run of the paper plan with the paper's errors
+// WHEN solved with chord passes (the default), with Gauss-Newton in every
+//      pass, and from a start a few sigma off (as rigcal montecarlo does
+//      from the separated estimate)
+// THEN the three estimates agree to 0.01 sigma; the default linearises less
+//      often than Gauss-Newton, and the near start converges in two passes
+//      with one linearisation
+TEST(SystematicSolver, ChordPassesReachTheGaussNewtonFixedPoint) {
+  test::SyntheticConfig cfg;
+  cfg.errors = test::paper_errors();
+  cfg.accel_noise_1s = 10 * kMicroG;
+  cfg.gyro_noise_1s = 0.01 * kDegPerHour;
+  const rig::Run run = test::make_synthetic_run(cfg, test::paper_plan_positions());
+  const SystematicResult chord = solve_systematic(run);
+  SolveOptions gn_opt;
+  gn_opt.relinearize_sigma = 0;
+  const SystematicResult gn = solve_systematic(run, gn_opt);
+  ASSERT_TRUE(chord.converged);
+  ASSERT_TRUE(gn.converged);
+  EXPECT_EQ(gn.linearizations, gn.iterations);
+  EXPECT_LT(chord.linearizations, chord.iterations);
+  SolveOptions near_opt;
+  near_opt.initial = cfg.errors;
+  near_opt.initial.k += 3.0 * gn.sigma;
+  const SystematicResult near = solve_systematic(run, near_opt);
+  ASSERT_TRUE(near.converged);
+  EXPECT_EQ(near.iterations, 2);
+  EXPECT_EQ(near.linearizations, 1);
+  for (int i = 0; i < kNumParams; ++i) {
+    EXPECT_NEAR(chord.estimate.k[i], gn.estimate.k[i], 0.01 * gn.sigma[i]) << kParamNames[i];
+    EXPECT_NEAR(near.estimate.k[i], gn.estimate.k[i], 0.01 * gn.sigma[i]) << kParamNames[i];
+    EXPECT_NEAR(chord.sigma[i], gn.sigma[i], 0.01 * gn.sigma[i]) << kParamNames[i];
+  }
+}
+
 // GIVEN only rotations about one body axis
 // THEN the solver refuses and names parameters the plan cannot see
 TEST(SystematicSolver, RankDeficientPlanNamesParameters) {

@@ -28,7 +28,7 @@ struct SolveOptions {
   /// Recompute Phi and Cov(Y2) in the next pass when some |update| exceeds
   /// this many sigma, or when a chord pass shrank the update less than
   /// tenfold; 0: in every pass (Gauss-Newton).
-  double relinearize_sigma = 100.0;
+  double relinearize_sigma = 10.0;
   int threads = 0;    ///< 0: one per core
   ImuErrors initial;  ///< starting estimate (zero by default)
   /// Weight the observations with the white-noise model's Cov(Y2)
