@@ -42,7 +42,7 @@ struct NodeImage {
 struct MasterTiming {
   std::chrono::milliseconds sync_period{10};
   std::chrono::milliseconds heartbeat_period{50};
-  std::chrono::milliseconds heartbeat_timeout{500};
+  std::chrono::milliseconds heartbeat_timeout{1000};
   std::chrono::milliseconds sdo_timeout{300};
   uint8_t master_node = 0x7F;
 };

@@ -43,7 +43,7 @@ struct CanopenOptions {
   std::chrono::milliseconds heartbeat_period{50};  ///< master's and drives' heartbeat producer
   /// A drive silent this long is lost; also written to each drive (0x1016)
   /// as its consumer time for the master's heartbeat.
-  std::chrono::milliseconds heartbeat_timeout{500};
+  std::chrono::milliseconds heartbeat_timeout{1000};
   std::chrono::milliseconds sdo_timeout{300};     ///< per expedited SDO transfer
   std::chrono::milliseconds state_timeout{2000};  ///< a CiA 402 transition or set-point ack
   uint8_t master_node = 0x7F;  ///< node id of the master's heartbeat (0x700 + id)
