@@ -6,14 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <span>
 #include <string>
 
 #include "commands.h"
 #include "figures.h"
 #include "paper_reference.h"
-#include "rig/calib/alignment.h"
-#include "rig/calib/navigator.h"
+#include "rig/calib/run_figures.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
 #include "rig/sim/record.h"
@@ -31,80 +29,6 @@ struct CompareArgs {
   bool no_figures = false;
   bool quiet = false;
 };
-
-/// The dwell velocity of one step navigated as the solver does, every
-/// period_s, with its quadratic fit evaluated at the same times.
-struct DwellTrace {
-  std::vector<double> t_s;     ///< from the dwell start (s)
-  std::vector<Vec3> v_n, fit;  ///< (m/s)
-};
-
-DwellTrace trace_dwell(const Run& run, const StepObservation& obs, const StepWindow& w,
-                       const Compensator& comp, double period_s) {
-  const double t_first = first_prev_t(run);
-  auto prev_t = [&](size_t i) { return i == 0 ? t_first : run.imu[i - 1].t_s; };
-  const SampleRange ra = samples_inside(run.imu, t_first, w.align_start_s, w.rotate_start_s);
-  const SampleRange rd = samples_inside(run.imu, t_first, w.rotate_end_s, w.dwell_end_s);
-  NavigatorConfig cfg;
-  cfg.site = run.info.site;
-  Navigator nav(cfg);
-  nav.start(obs.alignment.C_bn);
-  DwellTrace tr;
-  double next = 0.0;
-  for (size_t i = std::min(ra.end, rd.begin); i < rd.end; ++i) {
-    const ImuSample& s = run.imu[i];
-    const double dt = s.t_s - prev_t(i);
-    nav.update(comp.dtheta(s.dtheta_b, dt), comp.dv(s.dv_b, dt), dt);
-    const double t = s.t_s - w.rotate_end_s;
-    if (i + 1 >= rd.begin && t >= next - 1e-9) {
-      tr.t_s.push_back(t);
-      tr.v_n.push_back(nav.v_n());
-      Vec3 f;
-      for (int ax = 0; ax < 3; ++ax) {
-        const AxisFit& a = obs.fit.axis[ax];
-        f[ax] = a.C + a.Y2 * t + 0.5 * a.Y1 * t * t;
-      }
-      tr.fit.push_back(f);
-      next += period_s;
-    }
-  }
-  return tr;
-}
-
-void write_dwell_figure(const std::filesystem::path& png, const Run& run, const Compensator& comp,
-                        const std::string& title) {
-  const std::vector<StepObservation> obs = observe_steps(run, comp, StepOptions{});
-  Figure fig;
-  fig.title = title;
-  fig.columns = 4;
-  fig.width_px = 1800;
-  fig.height_px = 1400;
-  static const char* axis[] = {"E", "N", "U"};
-  for (size_t k = 0; k < obs.size() && k < run.steps.size(); ++k) {
-    const DwellTrace tr = trace_dwell(run, obs[k], run.steps[k], comp, 1.0);
-    Panel p;
-    p.title = "step " + std::to_string(run.steps[k].step);
-    p.xlabel = "time in dwell (s)";
-    p.ylabel = "velocity error (mm/s)";
-    for (int ax = 0; ax < 3; ++ax) {
-      Series v, f;
-      v.title = std::string("v") + axis[ax];
-      v.style = SeriesStyle::points;
-      f.title = k == 0 ? std::string("fit ") + axis[ax] : "";
-      f.style = SeriesStyle::dashed;
-      for (size_t i = 0; i < tr.t_s.size(); ++i) {
-        v.x.push_back(tr.t_s[i]);
-        v.y.push_back(1e3 * tr.v_n[i][ax]);
-        f.x.push_back(tr.t_s[i]);
-        f.y.push_back(1e3 * tr.fit[i][ax]);
-      }
-      p.series.push_back(std::move(v));
-      p.series.push_back(std::move(f));
-    }
-    fig.panels.push_back(std::move(p));
-  }
-  write_figure(png, fig);
-}
 
 int cmd_compare(const CompareArgs& a) {
   const StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
@@ -158,11 +82,14 @@ int cmd_compare(const CompareArgs& a) {
   write_calibration(dir / "separated.json", c);
   write_calibration(dir / "truth.json", rig::sim::truth_calibration(s));
   if (!a.no_figures) {
-    write_dwell_figure(dir / "compare_dwells_uncalibrated.png", run, Compensator(),
-                       "Dwell velocity error and its fit C + Y2 t + Y1 t^2/2, uncompensated");
-    write_dwell_figure(dir / "compare_dwells_systematic.png", run, Compensator(sys.estimate),
-                       "Dwell velocity error and its fit, compensated with the systematic "
-                       "calibration");
+    write_figure(dir / "compare_dwells_uncalibrated.png",
+                 calib::dwell_fit_figure(
+                     run, Compensator(),
+                     "Dwell velocity error and its fit C + Y2 t + Y1 t^2/2, uncompensated"));
+    write_figure(dir / "compare_dwells_systematic.png",
+                 calib::dwell_fit_figure(run, Compensator(sys.estimate),
+                                         "Dwell velocity error and its fit, compensated with the "
+                                         "systematic calibration"));
   }
   if (!a.quiet)
     std::fprintf(stderr, "rigcal: wrote %s/{systematic,separated,truth}.json\n", dir.c_str());
