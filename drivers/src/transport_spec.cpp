@@ -48,6 +48,9 @@ void need_host(std::string_view what, std::string_view s, std::string_view h,
 constexpr std::string_view kTcpForm = "modbus-tcp:HOST:PORT (e.g. modbus-tcp:127.0.0.1:1502)";
 constexpr std::string_view kRtuForm =
     "modbus-rtu:DEVICE:BAUD:8N1 (e.g. modbus-rtu:/dev/ttyUSB0:115200:8N1)";
+constexpr std::string_view kCanopenForm =
+    "canopen:CAN-TRANSPORT:outer=NODE,middle=NODE,inner=NODE (e.g. "
+    "canopen:socketcand:127.0.0.1:29536:can0:outer=1,middle=2,inner=3)";
 constexpr std::string_view kCanForm =
     "socketcan:IFACE, socketcand:HOST:PORT:BUS or virtual:NAME (e.g. "
     "socketcand:127.0.0.1:29536:can0)";
@@ -87,7 +90,7 @@ TurntableSpec parse_turntable_spec(std::string_view s) {
     return r;
   }
   fail(what, s, "unknown kind \"" + std::string(f[0]) + "\"",
-       std::string(kTcpForm) + " or " + std::string(kRtuForm));
+       std::string(kTcpForm) + ", " + std::string(kRtuForm) + " or " + std::string(kCanopenForm));
 }
 
 CanSpec parse_can_spec(std::string_view s, std::string* rest) {

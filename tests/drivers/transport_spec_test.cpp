@@ -61,6 +61,8 @@ TEST(TransportSpec, MalformedStringsGiveClearErrors) {
       std::string::npos);
   EXPECT_NE(error_of([] { parse_turntable_spec("canbus:x"); }).find("unknown kind \"canbus\""),
             std::string::npos);
+  EXPECT_NE(error_of([] { parse_turntable_spec("canbus:x"); }).find("canopen:CAN-TRANSPORT"),
+            std::string::npos);
   EXPECT_NE(error_of([] { parse_can_spec("socketcand:127.0.0.1:29536"); }).find("too few fields"),
             std::string::npos);
   EXPECT_NE(error_of([] { parse_can_spec("socketcan:can0:extra"); }).find("too many fields"),
