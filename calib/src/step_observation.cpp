@@ -84,8 +84,10 @@ StepObservation observe_step(const Run& run, const StepWindow& w, const Compensa
     Mat3 F;  // [f_n x]
     bool fit_point;
   };
-  std::vector<Block> blocks;
-  blocks.reserve(static_cast<size_t>((run.imu[rd.end - 1].t_s - prev_t(ra.end)) / opt.block_s) + 4);
+  std::vector<Block> blocks;  // only when opt.sensitivities
+  if (opt.sensitivities)
+    blocks.reserve(static_cast<size_t>((run.imu[rd.end - 1].t_s - prev_t(ra.end)) / opt.block_s) +
+                   4);
   double blk_t0 = prev_t(std::min(ra.end, rd.begin));
   // Welford scatter of the dwell's compensated increments.
   Vec3 mean_th = Vec3::Zero(), mean_dv = Vec3::Zero(), m2_th = Vec3::Zero(), m2_dv = Vec3::Zero();

@@ -86,13 +86,13 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
       }
       ++res.linearizations;
     } else {
-      // Chord pass: new fits on the linearisation's Phi and Cov(Y2).
+      // Chord pass: this pass's fits with the linearisation's Phi and noise
+      // influences (what StepOptions::sensitivities left out).
       for (size_t k = 0; k < lin.size(); ++k) {
-        lin[k].alignment = steps[k].alignment;
-        lin[k].C_bn_dwell = steps[k].C_bn_dwell;
-        lin[k].fit = steps[k].fit;
-        lin[k].scatter = steps[k].scatter;
+        steps[k].Phi = lin[k].Phi;
+        steps[k].noise.swap(lin[k].noise);
       }
+      lin = std::move(steps);
     }
     Eigen::VectorXd Y2(3 * static_cast<int>(lin.size()));
     for (size_t k = 0; k < lin.size(); ++k) Y2.segment<3>(3 * k) = lin[k].fit.Y2();

@@ -128,11 +128,7 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   j["runs"] = a.runs;
   j["parameters"] = stats_json(r.systematic);
   j["separated"] = stats_json(r.separated);
-  {
-    std::ofstream out(dir / "montecarlo.json");
-    out << j.dump(2) << '\n';
-    if (!out.flush()) throw InputError("cannot write " + (dir / "montecarlo.json").string());
-  }
+  write_json(dir / "montecarlo.json", j);
   write_csv(dir / "montecarlo_runs.csv", r);
   if (!a.no_figures) {
     write_histograms(dir / "montecarlo_systematic.png", r, false, s.name);

@@ -57,12 +57,6 @@ void write_series(const std::filesystem::path& file, const StaticNavTest& t) {
   if (!out.flush()) throw InputError("cannot write " + file.string());
 }
 
-void write_json(const std::filesystem::path& file, const nlohmann::json& j) {
-  std::ofstream out(file);
-  out << j.dump(2) << '\n';
-  if (!out.flush()) throw InputError("cannot write " + file.string());
-}
-
 void write_figures(const std::filesystem::path& dir, const std::vector<Case>& cases, double hours) {
   Figure att;
   att.title = "Static navigation, " + col(hours, 0, 1) + " h: attitude error per calibration";

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "figures.h"
@@ -22,6 +24,13 @@ inline std::filesystem::path ensure_output_dir(const std::string& dir) {
   if (ec || !std::filesystem::is_directory(dir))
     throw InputError("-o " + dir + ": cannot create the output directory (" + ec.message() + ")");
   return dir;
+}
+
+/// Writes `j` as indented JSON to `file`; InputError when it cannot.
+inline void write_json(const std::filesystem::path& file, const nlohmann::json& j) {
+  std::ofstream out(file);
+  out << j.dump(2) << '\n';
+  if (!out.flush()) throw InputError("cannot write " + file.string());
 }
 
 /// The start every study command shares: the scenario loaded and checked,
