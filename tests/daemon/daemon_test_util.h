@@ -24,9 +24,12 @@
 #include <thread>
 #include <vector>
 
+#include "../loopback_port.h"
+
 namespace rig::daemon::test {
 
 namespace fs = std::filesystem;
+using rig::test_support::free_port;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
@@ -38,19 +41,6 @@ inline fs::path make_temp_dir(const std::string& tag) {
   std::string tmpl = (fs::temp_directory_path() / ("rigd-" + tag + "-XXXXXX")).string();
   if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
   return tmpl;
-}
-
-/// A loopback TCP port nobody listens on right now.
-inline int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
 }
 
 inline std::string slurp(const fs::path& p) {

@@ -38,6 +38,7 @@ TEST(Gpio, NoneIsSafeAndEmulatedFollowsTheTest) {
 #include <chrono>
 #include <thread>
 
+#include "../loopback_port.h"
 #include "rig/calib/run_format.h"
 #include "rig/proto/gpio_tcp.h"
 #include "rig/sim/serve/gpio_server.h"
@@ -46,18 +47,7 @@ namespace {
 
 using namespace std::chrono_literals;
 namespace gp = rig::proto::gpio;
-
-int unused_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
+using rig::test_support::free_port;
 
 template <class F>
 bool eventually(F f, std::chrono::milliseconds timeout = 2000ms) {
@@ -105,7 +95,7 @@ TEST(GpioSim, BadSpecStringsAreClearErrors) {
 TEST(GpioSim, UnreachableEmulatorNamesTheAddress) {
   // GIVEN nobody listening WHEN the sim: backend opens THEN DriverError names
   // the address and how to start the emulator's lines
-  const std::string addr = "127.0.0.1:" + std::to_string(unused_port());
+  const std::string addr = "127.0.0.1:" + std::to_string(free_port());
   try {
     open_gpio("sim:" + addr);
     FAIL() << "expected DriverError";

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "../loopback_port.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/units.h"
 #include "rig/drivers/error.h"
@@ -43,25 +44,10 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+using rig::test_support::free_port;
+
 const std::string kRigsim = std::string(RIG_BIN_DIR) + "/rigsim";
 const std::string kIdeal = std::string(RIG_SERVE_TEST_DIR) + "/ideal.toml";
-
-/// A loopback TCP port free right now (the kernel's pick).
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
-    ::close(fd);
-    return 0;
-  }
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 bool wait_for(const std::function<bool()>& cond, std::chrono::milliseconds timeout) {
   const auto end = Clock::now() + timeout;
