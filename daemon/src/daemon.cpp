@@ -19,11 +19,10 @@
 #include "rig/daemon/sd_notify.h"
 #include "rig/daemon/sequencer.h"
 #include "rig/daemon/version.h"
-#include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/gpio.h"
 #include "rig/drivers/imu_source.h"
-#include "rig/drivers/modbus_turntable.h"
 #include "rig/drivers/safety.h"
+#include "rig/drivers/turntable_registry.h"
 
 namespace rig::daemon {
 
@@ -66,7 +65,8 @@ struct Daemon::Impl {
   std::unique_ptr<ImuStream> stream;
   std::thread connector;
   std::atomic<bool> stopping{false};
-  bool rig_ready = false;
+  bool rig_connected = false;  ///< the connector got every link once
+  bool rig_ready = false;      ///< every link answers now (on_tick)
   std::string rig_error = "connecting";
   drivers::SafetyTrip trip = drivers::SafetyTrip::none;
 
@@ -91,20 +91,15 @@ struct Daemon::Impl {
     }
   }
 
+  /// Connects the rig once; from then on every link reconnects by itself
+  /// (the turntable's worker, the IMU source, the GPIO reader) and on_tick()
+  /// keeps `ready` true only while all of them answer.
   void start_connector() {
-    drivers::ModbusOptions mo;
-    mo.poll_period = std::chrono::milliseconds(
+    drivers::TurntableSettings ts;
+    ts.poll_period = std::chrono::milliseconds(
         std::max<long>(1, static_cast<long>(std::lround(cfg.table_poll_s * 1000.0))));
-    if (drivers::is_canopen_spec(cfg.turntable)) {
-      drivers::CanopenOptions co;  // SYNC at the poll period: one state update per SYNC
-      co.sync_period = std::max(mo.poll_period, std::chrono::milliseconds(2));
-      co.log = [](const std::string& m) { spdlog::warn("turntable: {}", m); };
-      table = std::make_unique<drivers::CanopenTurntable>(
-          drivers::parse_canopen_spec(cfg.turntable), co);
-    } else {
-      table = std::make_unique<drivers::ModbusTurntable>(
-          drivers::parse_turntable_spec(cfg.turntable), mo);
-    }
+    ts.log = [](const std::string& m) { spdlog::warn("turntable: {}", m); };
+    table = drivers::open_turntable(cfg.turntable, ts);
     connector = std::thread([this] {
       bool table_ok = false;
       std::unique_ptr<drivers::GpioLines> lines;
@@ -154,10 +149,34 @@ struct Daemon::Impl {
     gpio->on_change([this] { asio::post(io, [this] { on_tick(); }); });
     stream = std::make_unique<ImuStream>(*imu_keep, cfg.imu_rate_hz, cfg.site());
     stream->start();
+    rig_connected = true;
     rig_ready = true;
     rig_error.clear();
     notifier.ready("ready: listening, rig reachable, idle");
     spdlog::info("rigd ready");
+  }
+
+  /// "" while the turntable, the IMU and the GPIO lines all answer, else
+  /// what does not.
+  std::string rig_fault() const {
+    const auto st = table->state();
+    if (!st.connected) return "turntable not answering: " + st.last_error;
+    const auto h = stream->health();
+    if (!h.link_error.empty()) return "imu link down: " + h.link_error;
+    if (h.since_last_s > cfg.imu_timeout_s) return "imu silent";
+    if (!gpio->connected()) return "gpio lines not answering (" + gpio->describe() + ")";
+    return "";
+  }
+  void update_ready() {
+    if (!rig_connected) return;
+    const std::string why = rig_fault();
+    if (why.empty() == rig_ready && why == rig_error) return;
+    if (why.empty())
+      spdlog::info("rig ready again: every link answers");
+    else if (rig_ready)
+      spdlog::error("rig not ready: {}", why);
+    rig_ready = why.empty();
+    rig_error = why;
   }
 
   // ---- loop -----------------------------------------------------------------
@@ -170,8 +189,9 @@ struct Daemon::Impl {
     });
   }
   void on_tick() {
+    update_ready();
     if (guard) {
-      const bool ok = rig_ready && stream && stream->health().since_last_s < cfg.imu_timeout_s;
+      const bool ok = rig_ready;
       const drivers::SafetyTrip was = trip;
       const auto read_at = std::chrono::steady_clock::now();  // before the stop is sent
       trip = guard->poll(ok);
@@ -199,9 +219,17 @@ struct Daemon::Impl {
       return std::chrono::duration<double, std::milli>(d).count();
     };
     json j = {{"trip", std::string(drivers::safety_trip_name(trip))},
-              {"stop_error", err},
-              {"detect_to_stop_acked_ms", ms(at - trip_seen_at)},
+              {"stop_acked", err.empty()},
               {"control_cycle_ms", ms(kControlCycle)}};
+    if (!err.empty()) {
+      // A safety record must not claim what did not happen: no latency.
+      j["stop_error"] = err;
+      spdlog::error("safety: {} detected but the stop FAILED: {}", j["trip"].get<std::string>(),
+                    err);
+      if (seq) seq->note_safety(j);
+      return;
+    }
+    j["detect_to_stop_acked_ms"] = ms(at - trip_seen_at);
     std::string from_line;
     if (trip_line_change) {
       const std::chrono::steady_clock::time_point line{
@@ -212,9 +240,8 @@ struct Daemon::Impl {
       from_line = fmt::format(", {:.3f} ms after the line changed (at {:.6f} s simulated)",
                               ms(at - line), trip_line_change->t_s);
     }
-    spdlog::warn("safety: {} stop acknowledged by the table {:.3f} ms after detection{}{}",
-                 j["trip"].get<std::string>(), ms(at - trip_seen_at), from_line,
-                 err.empty() ? "" : " (error: " + err + ")");
+    spdlog::warn("safety: {} stop acknowledged by the table {:.3f} ms after detection{}",
+                 j["trip"].get<std::string>(), ms(at - trip_seen_at), from_line);
     if (seq) seq->note_safety(j);
   }
 
@@ -321,10 +348,13 @@ struct Daemon::Impl {
            {st.axis[0].angle_rad / kDeg, st.axis[1].angle_rad / kDeg, st.axis[2].angle_rad / kDeg}},
           {"estop", st.estop},
           {"interlock_closed", st.interlock_closed},
+          {"watchdog_lapsed", st.watchdog_lapsed},
+          {"reconnects", st.reconnects},
           {"last_error", st.last_error}};
     }
     if (gpio)
       j["gpio"] = {{"spec", gpio->describe()},
+                   {"connected", gpio->connected()},
                    {"trip", std::string(drivers::safety_trip_name(trip))}};
     j["imu"] = stream_json();
     return j;

@@ -191,9 +191,16 @@ void ImuStream::take_mailbox() {
 void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) noexcept {
   const ImuSample& s = r.sample;
   const double nominal = 1.0 / rate_hz_;
-  const double dt = std::isnan(t_prev_) ? nominal : s.t_s - t_prev_;
+  double dt = std::isnan(t_prev_) ? nominal : s.t_s - t_prev_;
   if (!std::isnan(t_prev_) && dt > 1.5 * nominal)
     gaps_.store(gaps_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  if (dt < 0) {
+    // The IMU's clock started over (it restarted; its link reconnected):
+    // measure rate and time scale afresh.
+    gaps_.store(gaps_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    win_t0_ = kNaN;
+    dt = nominal;
+  }
   t_prev_ = s.t_s;
 
   if (writer_) {

@@ -16,7 +16,6 @@
 #include "rig/calib/systematic_solver.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/version.h"
-#include "rig/proto/modbus_map.h"
 
 namespace rig::daemon {
 
@@ -130,6 +129,7 @@ void Sequencer::start(const json& options) {
   const double max_rate = std::max(timing_.rate_radps, timing_.move_rate_radps);
   auto self = shared_from_this();
   const uint64_t gen = cmd_gen_;
+  clear_latched_faults(st);
   for (Axis a : drivers::kAxes) {
     ++pending_cmds_;
     rig_.table.set_limits(
@@ -145,6 +145,50 @@ void Sequencer::start(const json& options) {
   phase_start_t_ = sensor_now();
   spdlog::info("run {}: started ({} steps, plan {}, align {} s, dwell {} s) in {}", id_,
                steps_.size(), plan_.name, timing_.align_s, timing_.dwell_s, dir_.string());
+}
+
+void Sequencer::clear_latched_faults(const drivers::TurntableState& st) {
+  // Faults a previous master left latched (its silence lapsed the table's
+  // watchdog; a drive that lost the link answers again), and the latched
+  // trace of an e-stop released or an interlock closed since, are cleared
+  // here; an asserted e-stop, an open interlock, a limit or a drive fault
+  // never.
+  std::vector<std::string> what;
+  if (st.watchdog_lapsed) what.push_back("communication watchdog lapsed");
+  bool other_fault = false;
+  for (Axis a : drivers::kAxes) {
+    const auto& s = st[a];
+    if (!s.fault) continue;
+    const bool released = (s.fault_cause == drivers::FaultCause::estop && !st.estop) ||
+                          (s.fault_cause == drivers::FaultCause::interlock && st.interlock_closed);
+    if (!released && !drivers::fault_clearable_by_preflight(s.fault_cause)) {
+      other_fault = true;
+    } else if (s.fault_cause != drivers::FaultCause::watchdog || !st.watchdog_lapsed) {
+      what.push_back(std::string(drivers::axis_name(a)) + " axis: " + s.fault_text());
+    }
+  }
+  if (what.empty() || other_fault || st.estop || !st.interlock_closed) return;
+  std::string text;
+  for (const auto& w : what) text += (text.empty() ? "" : "; ") + w;
+  spdlog::warn("run {}: preflight: clearing latched faults left from before: {}", id_, text);
+  cleared_faults_ = json::array();
+  for (const auto& w : what) cleared_faults_.push_back(w);
+  clearing_faults_ = true;
+  ++pending_cmds_;
+  auto self = shared_from_this();
+  const uint64_t gen = cmd_gen_;
+  rig_.table.clear_faults([self, gen](const std::string& e) {
+    boost::asio::post(self->io_, [self, gen, e] {
+      if (gen != self->cmd_gen_) return;
+      self->cleared_at_polls_ = self->rig_.table.state().polls;
+      self->clearing_faults_ = false;
+      if (e.empty())
+        spdlog::info("run {}: preflight: latched faults cleared", self->id_);
+      else
+        self->cleared_faults_ = nullptr;
+      self->command_done(gen, e.empty() ? e : "clear faults: " + e);
+    });
+  });
 }
 
 void Sequencer::command_done(uint64_t gen, const std::string& err) {
@@ -174,13 +218,17 @@ void Sequencer::check_safety(drivers::SafetyTrip trip) {
   if (st.estop) return abort("estop");
   if (!st.interlock_closed) return abort("interlock");
   if (!st.connected) return abort("turntable: link lost (" + st.last_error + ")");
+  // Latched faults being cleared by the preflight: until a poll after the clear.
+  const bool clearing = phase_ == Phase::preflight && !cleared_faults_.is_null() &&
+                        (clearing_faults_ || st.polls < cleared_at_polls_ + 2);
+  if (clearing) return;
   if (st.watchdog_lapsed) return abort("turntable: communication watchdog lapsed");
   for (Axis a : drivers::kAxes) {
     const auto& s = st[a];
     // An axis stopped by the e-stop or the interlock can be polled before
     // the table's global flag: report the cause, not the axis.
-    if (s.fault && s.fault_code == proto::mb::kFaultEstop) return abort("estop");
-    if (s.fault && s.fault_code == proto::mb::kFaultInterlock) return abort("interlock");
+    if (s.fault && s.fault_cause == drivers::FaultCause::estop) return abort("estop");
+    if (s.fault && s.fault_cause == drivers::FaultCause::interlock) return abort("interlock");
     if (s.fault || s.limit)
       return abort("turntable fault: " + std::string(drivers::axis_name(a)) +
                    " axis: " + (s.limit ? std::string("limit switch") : s.fault_text()));
@@ -342,10 +390,28 @@ void Sequencer::begin_rotation() {
 void Sequencer::abort(const std::string& reason) {
   if (phase_ >= Phase::solve) return;
   ++cmd_gen_;
-  rig_.table.stop_all({});
+  const auto asked = std::chrono::steady_clock::now();
+  auto self = shared_from_this();
+  rig_.table.stop_all([self, asked](const std::string& e) {
+    const auto at = std::chrono::steady_clock::now();
+    boost::asio::post(self->io_, [self, asked, at, e] { self->note_abort_stop(asked, at, e); });
+  });
   spdlog::warn("run {}: aborted in {} of step {}/{}: {}; axes stopped, data kept", id_,
                phase_name(phase_), k_ + 1, steps_.size(), reason);
   end_run("aborted", reason);
+}
+
+void Sequencer::note_abort_stop(std::chrono::steady_clock::time_point asked,
+                                std::chrono::steady_clock::time_point at, const std::string& err) {
+  // A safety record says what happened: a stop that failed is not "acknowledged".
+  if (err.empty()) {
+    abort_stop_ = {
+        {"stop_acked", true},
+        {"stop_acked_ms", std::chrono::duration<double, std::milli>(at - asked).count()}};
+  } else {
+    abort_stop_ = {{"stop_acked", false}, {"stop_error", err}};
+    spdlog::error("run {}: the stop sent at the abort FAILED: {}", id_, err);
+  }
 }
 
 void Sequencer::end_run(const std::string& state, const std::string& reason) {
@@ -361,6 +427,7 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
              {"steps_total", steps_.size()},
              {"phase_at_end", std::string(phase_name(at))},
              {"solve", "pending"}};
+  if (!cleared_faults_.is_null()) oc["preflight_cleared_faults"] = cleared_faults_;
   try {
     write_json_atomic(dir_ / "outcome.json", oc);
   } catch (const std::exception& e) {
@@ -459,6 +526,8 @@ void Sequencer::solve_worker() {
     oc.update(result);
     oc["peak_rss_kb"] = self->peak_rss_kb_;
     if (!self->safety_.is_null()) oc["safety"] = self->safety_;
+    if (!self->abort_stop_.is_null()) oc["abort_stop"] = self->abort_stop_;
+    if (!self->cleared_faults_.is_null()) oc["preflight_cleared_faults"] = self->cleared_faults_;
     const auto h = self->rig_.stream.health();
     oc["stream"] = {{"samples", h.samples},
                     {"gaps", h.gaps},

@@ -9,6 +9,7 @@
 #include "rig/daemon/config.h"
 #include "rig/daemon/daemon.h"
 #include "rig/daemon/version.h"
+#include "rig/drivers/turntable_registry.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"rigd: the calibration daemon (systemd service rigd.service)", "rigd"};
@@ -20,7 +21,9 @@ int main(int argc, char** argv) {
   return rig::run_tool(app, argc, argv, [&] {
     const auto cfg = rig::daemon::load_config(config);
     if (check) {
-      std::printf("%s: configuration is valid\n", config.c_str());
+      // The driver registry, as rigd's connector will open it.
+      const std::string turntable = rig::drivers::check_turntable_spec(cfg.turntable);
+      std::printf("%s: configuration is valid (turntable %s)\n", config.c_str(), turntable.c_str());
       return rig::kExitOk;
     }
     spdlog::set_level(spdlog::level::from_str(cfg.log_level));

@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "rig/drivers/turntable_worker.h"
+
 namespace rig::drivers::canopen {
 
 std::string object_name(uint16_t index, uint8_t sub) {
@@ -65,8 +67,27 @@ void Master::set_periodic(bool sync_on, bool heartbeat_on) {
   hb_on_ = heartbeat_on;
 }
 
+void Master::send(const CanFrame& f) {
+  std::lock_guard lk(tx_m_);
+  try {
+    bus_.send(f);
+  } catch (const LinkError&) {
+    throw;
+  } catch (const DriverError& e) {
+    throw LinkError(e.what());
+  }
+}
+
+void Master::set_sync_period(std::chrono::milliseconds p) {
+  t_.sync_period = p;
+}
+
+void Master::check_interrupt() const {
+  if (interrupted_ && interrupted_()) throw StopRaised(what_ + ": interrupted by stop all");
+}
+
 void Master::nmt(co::NmtCommand c, uint8_t node) {
-  bus_.send(co::nmt_frame(c, node));
+  send(co::nmt_frame(c, node));
 }
 
 void Master::clear_lost(int i) {
@@ -91,7 +112,7 @@ void Master::send_rpdo1(int i, uint16_t cw, int32_t target) {
   f.len = 6;
   co::put_le(&f.data[0], cw, 2);
   co::put_le(&f.data[2], static_cast<uint32_t>(target), 4);
-  bus_.send(f);
+  send(f);
 }
 
 void Master::send_rpdo2(int i, uint16_t cw, int32_t target) {
@@ -100,7 +121,7 @@ void Master::send_rpdo2(int i, uint16_t cw, int32_t target) {
   f.len = 6;
   co::put_le(&f.data[0], cw, 2);
   co::put_le(&f.data[2], static_cast<uint32_t>(target), 4);
-  bus_.send(f);
+  send(f);
 }
 
 co::SdoResponse Master::transfer(int i, const CanFrame& req, const char* verb) {
@@ -108,7 +129,7 @@ co::SdoResponse Master::transfer(int i, const CanFrame& req, const char* verb) {
   const uint8_t sub = req.data[3];
   sdo_node_ = i;
   sdo_answered_ = false;
-  bus_.send(req);
+  send(req);
   ++sdo_transfers_;
   const bool ok = pump_until(Clock::now() + t_.sdo_timeout, [&] { return sdo_answered_; });
   sdo_node_ = -1;
@@ -116,7 +137,7 @@ co::SdoResponse Master::transfer(int i, const CanFrame& req, const char* verb) {
       what_ + ": " + node_name(i) + ": SDO " + verb + " " + object_name(index, sub);
   if (!ok) {
     // Tell the server the transfer is over (CiA 301: abort on client timeout).
-    bus_.send(co::sdo_abort(nodes_[i].id, index, sub, co::kAbortTimeout, false));
+    send(co::sdo_abort(nodes_[i].id, index, sub, co::kAbortTimeout, false));
     throw SdoError(where + ": no response within " + std::to_string(t_.sdo_timeout.count()) +
                        " ms (is the drive powered, on the bus, with this node id?)",
                    true, co::kAbortTimeout);
@@ -151,7 +172,7 @@ void Master::sdo_download(int i, uint16_t index, uint8_t sub, uint32_t value, ui
 
 void Master::service_timers(Clock::time_point now) {
   if (hb_on_ && now >= next_hb_) {
-    bus_.send(co::heartbeat_frame(t_.master_node, co::NmtState::operational));
+    send(co::heartbeat_frame(t_.master_node, co::NmtState::operational));
     next_hb_ += t_.heartbeat_period;
     if (next_hb_ < now) next_hb_ = now + t_.heartbeat_period;
   }
@@ -162,7 +183,7 @@ void Master::service_timers(Clock::time_point now) {
       n.tpdo1_this_cycle = n.tpdo2_this_cycle = false;
     }
     if (syncs_ > 0 && ev_.cycle) ev_.cycle(complete);
-    bus_.send(co::sync_frame());
+    send(co::sync_frame());
     ++syncs_;
     next_sync_ += t_.sync_period;
     if (next_sync_ < now) next_sync_ = now + t_.sync_period;
@@ -186,8 +207,14 @@ void Master::step(Clock::time_point deadline) {
   // Wake at least every 10 ms for the heartbeat consumer.
   until = std::min(until, now + std::chrono::milliseconds(10));
   const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
-  const size_t n =
-      bus_.receive(rx_, std::max(wait, std::chrono::milliseconds(wait.count() > 0 ? 1 : 0)));
+  size_t n = 0;
+  try {
+    n = bus_.receive(rx_, std::max(wait, std::chrono::milliseconds(wait.count() > 0 ? 1 : 0)));
+  } catch (const LinkError&) {
+    throw;
+  } catch (const DriverError& e) {
+    throw LinkError(e.what());  // the bus is gone: the worker reconnects
+  }
   now = Clock::now();
   for (size_t k = 0; k < n; ++k) handle(rx_[k], now);
 }

@@ -1,15 +1,17 @@
 // The CANopen master subset behind CanopenTurntable: one object used by one
-// thread at a time. It owns the periodic duties (SYNC producer, heartbeat
-// producer, heartbeat consumer) and runs them from pump_until(), which every
-// blocking exchange (SDO, waiting for a statusword) goes through, so a long
-// SDO never starves SYNC or the heartbeats. Frames are decoded into per-node
-// latest values (TPDO1/2, heartbeat, EMCY) without allocating.
+// thread at a time, except send() and send_rpdo*(), which the stop lane may
+// call from its own thread (sends are serialised). It owns the periodic duties (SYNC producer,
+// heartbeat producer, heartbeat consumer) and runs them from pump_until(), which every blocking
+// exchange (SDO, waiting for a statusword) goes through, so a long SDO never starves SYNC or the
+// heartbeats. Frames are decoded into per-node latest values (TPDO1/2, heartbeat, EMCY) without
+// allocating.
 #pragma once
 
 #include <array>
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <mutex>
 #include <string>
 
 #include "rig/drivers/can_transport.h"
@@ -79,11 +81,21 @@ class Master {
   /// RPDO1 (controlword + target position) or RPDO2 (controlword + target velocity).
   void send_rpdo1(int node_index, uint16_t controlword, int32_t target_counts);
   void send_rpdo2(int node_index, uint16_t controlword, int32_t target_counts_s);
+  /// Any frame; thread-safe. Throws LinkError.
+  void send(const CanFrame& f);
+  /// Checked at every pump step: true ends the wait with StopRaised.
+  void set_interrupt(std::function<bool()> f) { interrupted_ = std::move(f); }
+  /// SYNC period from the next SYNC on.
+  void set_sync_period(std::chrono::milliseconds p);
+  std::chrono::milliseconds sync_period() const { return t_.sync_period; }
 
   /// Services the bus until `done()` holds (true) or `deadline` (false).
+  /// Throws StopRaised when the interrupt (set_interrupt) says so, LinkError
+  /// when the bus fails.
   template <class Pred>
   bool pump_until(Clock::time_point deadline, Pred&& done) {
     for (;;) {
+      check_interrupt();
       if (done()) return true;
       const auto now = Clock::now();
       if (now >= deadline) return false;
@@ -111,6 +123,7 @@ class Master {
 
  private:
   void step(Clock::time_point deadline);
+  void check_interrupt() const;
   void handle(const CanFrame& f, Clock::time_point now);
   void service_timers(Clock::time_point now);
   int index_of(uint32_t node_id) const;
@@ -122,6 +135,8 @@ class Master {
   MasterTiming t_;
   std::string what_;
   MasterEvents ev_;
+  std::function<bool()> interrupted_;
+  std::mutex tx_m_;
   bool sync_on_ = false, hb_on_ = false;
   Clock::time_point next_sync_{}, next_hb_{};
   // The one SDO transfer in flight (client side).

@@ -1,18 +1,19 @@
 // CanopenTurntable: start-up (NMT, SDO configuration of PDOs and heartbeats),
 // the CiA 402 state machine per axis, profile position / velocity commands,
-// and the state snapshot built at every SYNC. See proto/canopen-turntable.md.
+// and the state snapshot built at every SYNC, as a TurntableProtocol behind
+// the TurntableWorker. See proto/canopen-turntable.md. Every wait of a
+// command (state transitions, set-point handshakes, SDO answers) ends as
+// soon as a stop is raised; the stop lane's quick stops go out on the bus
+// at once, ordered with the controlwords a command sends (cw_m_).
+#include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
 #include <mutex>
-#include <thread>
 
 #include "canopen_master.h"
 #include "rig/calib/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/error.h"
-#include "rig/proto/modbus_map.h"
 
 namespace rig::drivers {
 
@@ -21,30 +22,36 @@ namespace od = co::od;
 using co::DriveState;
 
 namespace {
-struct Cmd {
-  std::string what;
-  std::function<void()> op;
-  Completion done;
-};
 constexpr uint16_t kCwEnabled = co::kCwEnableOperation;
+
+/// The cause of a CiA 402 drive's fault from its EMCY / 0x603F code
+/// (CiA 301 / 402 error code classes).
+FaultCause cause_of_emcy(uint16_t code) {
+  if (code == co::kEmcySoftwareLimit) return FaultCause::limit;
+  if (code == co::kEmcyHeartbeat) return FaultCause::link_lost;
+  if (code == 0x8611) return FaultCause::following_error;  // CiA 402: following error
+  if (code == 0x5441) return FaultCause::estop;            // CiA 402: enable input (e-stop)
+  if (code == 0x8130) return FaultCause::link_lost;        // CiA 301: life guard / heartbeat
+  const uint16_t cls = code & 0xF000;
+  if (cls == 0x2000 || cls == 0x3000 || cls == 0x4000 || cls == 0x5000 || cls == 0x7000)
+    return FaultCause::drive_fault;  // current, voltage, temperature, hardware, device
+  return FaultCause::other;
+}
 }  // namespace
 
-struct CanopenTurntable::Impl {
+struct CanopenTurntable::Protocol final : TurntableProtocol {
   CanopenSpec spec;
   CanopenOptions opt;
   std::string what;
+  TurntableLink* link = nullptr;
+  std::atomic<bool> executing{false};  ///< a command runs: waits end on a raised stop
+  bool configured = false;             ///< start-up done (boot-ups after it are restarts)
+  uint64_t cycles = 0;                 ///< complete SYNC cycles published
+  TurntableState reading;
+  std::atomic<uint64_t> n_syncs{0}, n_tpdos{0}, n_emcys{0}, n_heartbeats{0}, n_sdo{0};
+  std::mutex cw_m;  ///< orders the controlwords of commands and of the stop lane
 
-  mutable std::mutex m;
-  std::condition_variable cv;
-  std::deque<Cmd> queue;
-  bool stopping = false, started = false;
-  TurntableState st;
-  std::string ident;
-  std::function<void(const TurntableState&)> state_cb;
-  Counters counters;
-  std::thread worker;
-
-  // ---- worker thread (or connect() before the worker starts) ----------------
+  // ---- worker thread (or the stop lane, under cw_m, for send_stop) ----------
   std::unique_ptr<CanTransport> bus;
   std::unique_ptr<Master> master;
   double cpr = 0;  ///< counts per revolution in use
@@ -62,34 +69,96 @@ struct CanopenTurntable::Impl {
   std::array<Axis402, kNumAxes> ax;
   Clock::time_point t0 = Clock::now();
 
-  Impl(CanopenSpec s, CanopenOptions o) : spec(std::move(s)), opt(std::move(o)) {
+  Protocol(CanopenSpec s, CanopenOptions o) : spec(std::move(s)), opt(std::move(o)) {
     what = to_string(spec);
     if (spec.heartbeat_timeout_ms)
       opt.heartbeat_timeout = std::chrono::milliseconds(spec.heartbeat_timeout_ms);
     if (!opt.log)
       opt.log = [](const std::string& m) { std::fprintf(stderr, "canopen: %s\n", m.c_str()); };
   }
-  ~Impl() {
-    {
-      std::lock_guard lk(m);
-      stopping = true;
+  ~Protocol() override { close(); }
+
+  // ---- TurntableProtocol ----------------------------------------------------------
+  std::string describe() const override { return what; }
+
+  std::string open(TurntableLink& l) override {
+    link = &l;
+    close();
+    try {
+      return startup();
+    } catch (const SdoError& e) {
+      if (e.timed_out) throw LinkError(e.what());
+      throw;  // the drive refused: retrying will not help
+    } catch (const LinkError&) {
+      throw;
+    } catch (const DriverError& e) {
+      throw LinkError(e.what());  // a drive late at start-up: try again
     }
-    cv.notify_all();
-    if (worker.joinable()) worker.join();
+  }
+
+  void close() override {
     // Leave the drives safe: quick stop, then stop their NMT (no PDOs).
     if (master) {
       try {
-        for (int i = 0; i < kNumAxes; ++i) send_cw(i, co::kCwQuickStop);
+        for (int i = 0; i < kNumAxes; ++i) send_cw(i, co::kCwQuickStop, false);
         master->nmt(co::NmtCommand::stop, 0);
       } catch (const std::exception&) {
       }
     }
+    master.reset();
+    bus.reset();
+    configured = false;
+  }
+
+  void poll(Clock::time_point until) override {
+    // The poll period is the SYNC period: one state update per SYNC.
+    const auto want =
+        std::max(std::chrono::duration_cast<std::chrono::milliseconds>(link->poll_period()),
+                 std::chrono::milliseconds(2));
+    if (want != master->sync_period()) master->set_sync_period(want);
+    // Service the bus (SYNC, heartbeats, TPDOs) for up to one period, back
+    // at once for a command.
+    master->pump_until(std::max(until, Clock::now() + std::chrono::milliseconds(2)),
+                       [&] { return link->work_waiting(); });
+  }
+
+  void execute(const TurntableCommand& c) override {
+    using K = TurntableCommand::Kind;
+    const int i = static_cast<int>(c.axis);
+    executing = c.kind != K::stop_all;
+    struct Done {
+      std::atomic<bool>& f;
+      ~Done() { f = false; }
+    } done{executing};
+    switch (c.kind) {
+      case K::position:
+        return do_position(i, c.angle_rad, c.rate_rad_s);
+      case K::rate:
+        return do_rate(i, c.rate_rad_s);
+      case K::off:
+        return do_off(i);
+      case K::limits:
+        return do_limits(i, c.rate_rad_s, c.accel_rad_s2);
+      case K::stop_all:
+        return do_stop_all();
+      case K::clear_faults:
+        return do_clear_faults();
+    }
+  }
+
+  void send_stop() override {
+    for (int i = 0; i < kNumAxes; ++i) send_cw(i, co::kCwQuickStop, false);
   }
 
   // ---- helpers -----------------------------------------------------------------
   std::string axis_what(int i) const { return what + ": " + master->node_name(i); }
   DriveState drive(int i) const { return co::drive_state(master->node(i).statusword); }
-  void send_cw(int i, uint16_t cw) {
+  /// Sends a controlword; `cancellable`: not after a raised stop (a
+  /// command's), else always (stops, safety reactions).
+  void send_cw(int i, uint16_t cw, bool cancellable = true) {
+    std::lock_guard lk(cw_m);
+    if (cancellable && executing && link->stop_raised())
+      throw StopRaised(axis_what(i) + ": cancelled by stop all");
     ax[i].cw = cw;
     if (ax[i].rate_mode)
       master->send_rpdo2(i, cw, ax[i].target_vel);
@@ -167,18 +236,17 @@ struct CanopenTurntable::Impl {
     master->sdo_download(i, comm, 1, cob, 4);
   }
 
-  void startup() {
-    bus = open_can(spec.can);
+  std::string startup() {
+    try {
+      bus = open_can(spec.can);
+    } catch (const DriverError& e) {
+      throw LinkError(e.what());
+    }
     MasterEvents ev;
     ev.emcy = [this](int i, const co::Emcy& e) { on_emcy(i, e); };
     ev.heartbeat_lost = [this](int i) { on_heartbeat_lost(i); };
     ev.boot_up = [this](int i) {
-      bool running = false;
-      {
-        std::lock_guard lk(m);
-        running = started;
-      }
-      if (!running) return;
+      if (!configured) return;
       // Its PDO mapping and heartbeat settings are gone: the axis is not ours.
       ax[i].rebooted = true;
       ax[i].fault_detail = "drive restarted (boot-up seen): " + master->node_name(i) +
@@ -189,6 +257,7 @@ struct CanopenTurntable::Impl {
     MasterTiming t{opt.sync_period, opt.heartbeat_period, opt.heartbeat_timeout, opt.sdo_timeout,
                    opt.master_node};
     master = std::make_unique<Master>(*bus, spec.node, t, what, std::move(ev));
+    master->set_interrupt([this] { return executing && link->stop_raised(); });
     for (auto& a : ax) a = Axis402{};
 
     // NMT reset communication; each drive announces itself with a boot-up.
@@ -255,11 +324,8 @@ struct CanopenTurntable::Impl {
     master->set_periodic(true, true);
     for (int i = 0; i < kNumAxes; ++i) master->monitor(i, true);
     // First complete cycle: every drive operational and sending its TPDOs.
-    const uint64_t polls0 = st.polls;
-    if (!master->pump_until(Clock::now() + opt.state_timeout, [&] {
-          std::lock_guard lk(m);
-          return st.polls > polls0;
-        })) {
+    const uint64_t cycles0 = cycles;
+    if (!master->pump_until(Clock::now() + opt.state_timeout, [&] { return cycles > cycles0; })) {
       std::string missing;
       for (int i = 0; i < kNumAxes; ++i)
         if (master->node(i).tpdo1_count == 0) {
@@ -273,8 +339,8 @@ struct CanopenTurntable::Impl {
     std::snprintf(b, sizeof b, "; %.0f counts/rev, SYNC %lld ms, heartbeat %lld ms", cpr,
                   static_cast<long long>(opt.sync_period.count()),
                   static_cast<long long>(opt.heartbeat_period.count()));
-    std::lock_guard lk(m);
-    ident = "CiA 402 drives: " + id_text + b;
+    configured = true;
+    return "CiA 402 drives: " + id_text + b;
   }
   static std::string hex8(uint32_t v) {
     char b[16];
@@ -292,8 +358,7 @@ struct CanopenTurntable::Impl {
       ax[i].fault_detail = text;
     else if (!master->node(i).lost)
       ax[i].fault_detail.clear();
-    std::lock_guard lk(m);
-    st.last_error = what + ": " + master->node_name(i) + ": " + text;
+    link->note(what + ": " + master->node_name(i) + ": " + text);
   }
 
   void on_heartbeat_lost(int i) {
@@ -303,19 +368,13 @@ struct CanopenTurntable::Impl {
     ax[i].fault_detail = text;
     // A lost axis cannot be trusted to hold the plan: stop the others.
     for (int k = 0; k < kNumAxes; ++k)
-      if (k != i && !master->node(k).lost) send_cw(k, co::kCwQuickStop);
-    std::lock_guard lk(m);
-    st.last_error = what + ": " + text;
+      if (k != i && !master->node(k).lost) send_cw(k, co::kCwQuickStop, false);
+    link->note(what + ": " + text);
   }
 
   /// The state snapshot of the cycle that just ended (called before each SYNC).
   void publish(bool complete) {
-    TurntableState s;
-    {
-      std::lock_guard lk(m);
-      s = st;
-    }
-    s.connected = true;
+    TurntableState& s = reading;
     s.estop = false;  // a CiA 402 drive has no table-wide e-stop input: GPIO reports it
     s.interlock_closed = true;
     s.watchdog_lapsed = false;
@@ -358,6 +417,9 @@ struct CanopenTurntable::Impl {
         a.fault_code = n.error_code ? n.error_code : co::kEmcyGeneric;
       else
         a.fault_code = 0;
+      a.fault_cause = !a.fault               ? (a.limit ? FaultCause::limit : FaultCause::none)
+                      : n.lost || x.rebooted ? FaultCause::link_lost
+                                             : cause_of_emcy(a.fault_code);
       if (a.fault && x.fault_detail.empty())
         x.fault_detail = "drive fault " + co::emcy_text(a.fault_code);
       if (!a.fault)
@@ -365,17 +427,13 @@ struct CanopenTurntable::Impl {
       else if (a.fault_detail != x.fault_detail)
         a.fault_detail = x.fault_detail;  // allocates only when the fault changes
     }
-    s.polled_at = Clock::now();
-    if (complete) ++s.polls;
-    std::function<void(const TurntableState&)> cb;
-    {
-      std::lock_guard lk(m);
-      st = s;
-      cb = state_cb;
-      counters = {master->syncs(), master->tpdos(), master->emcys(), master->heartbeats(),
-                  master->sdo_transfers()};
-    }
-    if (cb && complete) cb(s);
+    if (complete) ++cycles;
+    n_syncs = master->syncs();
+    n_tpdos = master->tpdos();
+    n_emcys = master->emcys();
+    n_heartbeats = master->heartbeats();
+    n_sdo = master->sdo_transfers();
+    link->publish(s, complete);
   }
 
   // ---- commands (worker thread) ---------------------------------------------------------
@@ -390,9 +448,12 @@ struct CanopenTurntable::Impl {
     master->sdo_download(i, od::kProfileVelocity, 0, v, 4);
     set_mode(i, co::OpMode::profile_position);
     enable(i);
-    ax[i].rate_mode = false;
-    ax[i].target_raw =
-        static_cast<int32_t>(static_cast<uint32_t>(ax[i].last_raw) + static_cast<uint32_t>(delta));
+    {
+      std::lock_guard lk(cw_m);  // the stop lane reads them
+      ax[i].rate_mode = false;
+      ax[i].target_raw = static_cast<int32_t>(static_cast<uint32_t>(ax[i].last_raw) +
+                                              static_cast<uint32_t>(delta));
+    }
     // New set-point (bit 4) applied at once (bit 5); the drive acknowledges
     // with statusword bit 12, then we drop bit 4 (CiA 402 handshake).
     send_cw(i, kCwEnabled | co::kCwNewSetPoint | co::kCwChangeImmediately);
@@ -411,8 +472,11 @@ struct CanopenTurntable::Impl {
 
   void do_rate(int i, double rate_rad_s) {
     set_mode(i, co::OpMode::profile_velocity);
-    ax[i].rate_mode = true;
-    ax[i].target_vel = counts_per_s(rate_rad_s);
+    {
+      std::lock_guard lk(cw_m);  // the stop lane reads them
+      ax[i].rate_mode = true;
+      ax[i].target_vel = counts_per_s(rate_rad_s);
+    }
     enable(i);
     send_cw(i, kCwEnabled);  // RPDO2 carries the target velocity
     wait_fresh(i);
@@ -437,7 +501,7 @@ struct CanopenTurntable::Impl {
   void do_stop_all() {
     for (int i = 0; i < kNumAxes; ++i)
       if (!master->node(i).lost && drive(i) == DriveState::operation_enabled)
-        send_cw(i, co::kCwQuickStop);
+        send_cw(i, co::kCwQuickStop, false);
     master->pump_until(Clock::now() + opt.state_timeout, [&] {
       for (int i = 0; i < kNumAxes; ++i)
         if (!master->node(i).lost && (drive(i) == DriveState::operation_enabled ||
@@ -470,197 +534,26 @@ struct CanopenTurntable::Impl {
       ax[i].fault_detail.clear();
     }
   }
-
-  // ---- worker loop -----------------------------------------------------------------
-  void link_lost(const std::string& e) {
-    master.reset();
-    bus.reset();
-    std::lock_guard lk(m);
-    st.connected = false;
-    st.last_error = e;
-    ++st.errors;
-  }
-
-  void run() {
-    auto backoff = opt.backoff_initial;
-    std::unique_lock lk(m);
-    while (!stopping) {
-      if (!master) {
-        auto pending = std::move(queue);
-        queue.clear();
-        const std::string why = st.last_error;
-        lk.unlock();
-        for (auto& c : pending)
-          if (c.done) c.done(what + ": " + c.what + ": not connected (" + why + ")");
-        try {
-          startup();
-          lk.lock();
-          st.connected = true;
-          ++st.reconnects;
-          backoff = opt.backoff_initial;
-        } catch (const std::exception& e) {
-          master.reset();
-          bus.reset();
-          lk.lock();
-          st.last_error = e.what();
-          ++st.errors;
-          cv.wait_for(lk, backoff, [&] { return stopping; });
-          backoff = std::min(backoff * 2, opt.backoff_max);
-        }
-        continue;
-      }
-      if (!queue.empty()) {
-        Cmd c = std::move(queue.front());
-        queue.pop_front();
-        lk.unlock();
-        std::string err;
-        try {
-          c.op();
-        } catch (const std::exception& e) {
-          err = e.what();
-          std::lock_guard lk2(m);
-          st.last_error = err;
-        }
-        if (c.done) c.done(err);
-        lk.lock();
-        continue;
-      }
-      lk.unlock();
-      try {
-        // Service the bus for up to one SYNC period, back at once for a command.
-        master->pump_until(Clock::now() + opt.sync_period, [&] {
-          std::lock_guard lk2(m);
-          return stopping || !queue.empty();
-        });
-      } catch (const DriverError& e) {
-        link_lost(e.what());
-      }
-      lk.lock();
-    }
-  }
-
-  void submit(std::string step, std::function<void()> op, Completion done, bool priority = false) {
-    std::unique_lock lk(m);
-    if (!started) {
-      lk.unlock();
-      if (done) done(what + ": " + step + ": not connected (call connect() first)");
-      return;
-    }
-    Cmd c{std::move(step), std::move(op), std::move(done)};
-    if (priority)
-      queue.push_front(std::move(c));
-    else
-      queue.push_back(std::move(c));
-    lk.unlock();
-    cv.notify_all();
-  }
 };
 
 CanopenTurntable::CanopenTurntable(CanopenSpec spec, CanopenOptions opt)
-    : impl_(std::make_unique<Impl>(std::move(spec), std::move(opt))) {}
-CanopenTurntable::~CanopenTurntable() = default;
+    : CanopenTurntable(std::make_unique<Protocol>(std::move(spec), opt), opt) {}
 
-void CanopenTurntable::connect() {
-  auto& I = *impl_;
-  {
-    std::lock_guard lk(I.m);
-    if (I.started) return;
-  }
-  std::string last;
-  auto backoff = I.opt.backoff_initial;
-  const int attempts = std::max(1, I.opt.connect_attempts);
-  for (int k = 0; k < attempts; ++k) {
-    if (k > 0) {
-      std::this_thread::sleep_for(backoff);
-      backoff = std::min(backoff * 2, I.opt.backoff_max);
-    }
-    try {
-      I.startup();
-      {
-        std::lock_guard lk(I.m);
-        I.st.connected = true;
-        I.st.last_error.clear();
-        I.started = true;
-      }
-      I.worker = std::thread([&I] { I.run(); });
-      return;
-    } catch (const SdoError& e) {
-      last = e.what();
-      I.master.reset();
-      I.bus.reset();
-      if (!e.timed_out) throw DriverError(last);  // the drive refused: retrying will not help
-    } catch (const DriverError& e) {
-      last = e.what();
-      I.master.reset();
-      I.bus.reset();
-    }
-  }
-  throw DriverError(last + " (gave up after " + std::to_string(attempts) + " attempts)");
+CanopenTurntable::CanopenTurntable(std::unique_ptr<Protocol> p, const CanopenOptions& opt)
+    : TurntableWorker(std::move(p), worker_options(opt)) {
+  protocol_ = static_cast<Protocol*>(&protocol());
 }
 
-std::string CanopenTurntable::identification() const {
-  std::lock_guard lk(impl_->m);
-  return impl_->ident;
-}
-std::string CanopenTurntable::describe() const {
-  return impl_->what;
+WorkerOptions CanopenTurntable::worker_options(const CanopenOptions& opt) {
+  WorkerOptions w = opt;
+  w.poll_period = opt.sync_period;  // the poll period is the SYNC period
+  return w;
 }
 
-namespace {
-std::string step_name(const char* verb, Axis a) {
-  return std::string(verb) + " " + std::string(axis_name(a));
-}
-}  // namespace
-
-void CanopenTurntable::command_position(Axis a, double angle_rad, double speed_rad_s,
-                                        Completion done) {
-  auto* I = impl_.get();
-  const int i = static_cast<int>(a);
-  I->submit(
-      step_name("move", a), [=] { I->do_position(i, angle_rad, speed_rad_s); }, std::move(done));
-}
-void CanopenTurntable::command_rate(Axis a, double rate_rad_s, Completion done) {
-  auto* I = impl_.get();
-  const int i = static_cast<int>(a);
-  I->submit(
-      step_name("rate", a), [=] { I->do_rate(i, rate_rad_s); }, std::move(done));
-}
-void CanopenTurntable::command_off(Axis a, Completion done) {
-  auto* I = impl_.get();
-  const int i = static_cast<int>(a);
-  I->submit(
-      step_name("off", a), [=] { I->do_off(i); }, std::move(done));
-}
-void CanopenTurntable::set_limits(Axis a, double max_rate_rad_s, double max_accel_rad_s2,
-                                  Completion done) {
-  auto* I = impl_.get();
-  const int i = static_cast<int>(a);
-  I->submit(
-      step_name("set limits", a), [=] { I->do_limits(i, max_rate_rad_s, max_accel_rad_s2); },
-      std::move(done));
-}
-void CanopenTurntable::stop_all(Completion done) {
-  auto* I = impl_.get();
-  I->submit(
-      "stop all", [=] { I->do_stop_all(); }, std::move(done), true);
-}
-void CanopenTurntable::clear_faults(Completion done) {
-  auto* I = impl_.get();
-  I->submit(
-      "clear faults", [=] { I->do_clear_faults(); }, std::move(done));
-}
-TurntableState CanopenTurntable::state() const {
-  std::lock_guard lk(impl_->m);
-  return impl_->st;
-}
-void CanopenTurntable::on_state(std::function<void(const TurntableState&)> cb) {
-  std::lock_guard lk(impl_->m);
-  impl_->state_cb = std::move(cb);
-}
 CanopenTurntable::Counters CanopenTurntable::counters() const {
-  std::lock_guard lk(impl_->m);
-  Counters c = impl_->counters;
-  return c;
+  const Protocol& p = *protocol_;
+  return {p.n_syncs.load(), p.n_tpdos.load(), p.n_emcys.load(), p.n_heartbeats.load(),
+          p.n_sdo.load()};
 }
 
 std::unique_ptr<Turntable> open_canopen_turntable(std::string_view spec, CanopenOptions opt) {

@@ -65,6 +65,7 @@ class SimGpioLines final : public GpioLines {
       ready_sent_ = r ? 1 : 0;
   }
   std::string describe() const override { return "sim:" + addr_; }
+  bool connected() const override { return fresh(); }
   std::optional<GpioChange> last_change() const override {
     std::lock_guard lk(cb_m_);
     return change_;

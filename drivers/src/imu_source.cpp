@@ -1,23 +1,78 @@
 #include "rig/drivers/imu_source.h"
 
+#include <thread>
+
+#include "rig/drivers/error.h"
+
 namespace rig::drivers {
 
+using Clock = std::chrono::steady_clock;
+
 CanImuSource::CanImuSource(std::unique_ptr<CanTransport> t, uint32_t base_id)
-    : transport_(std::move(t)), decoder_(base_id) {}
+    : transport_(std::move(t)), what_(transport_->describe()), decoder_(base_id) {}
+
+CanImuSource::CanImuSource(std::string spec, uint32_t base_id, ImuReconnect rc)
+    : transport_(open_can(spec)),
+      spec_(std::move(spec)),
+      what_(transport_->describe()),
+      rc_(rc),
+      backoff_(rc.backoff_initial),
+      last_frame_at_(Clock::now()),
+      decoder_(base_id) {}
+
+void CanImuSource::drop(const std::string& why) {
+  transport_.reset();  // closes the socket (no CLOSE-WAIT left behind)
+  frames_len_ = frames_pos_ = 0;
+  down_why_ = why;
+  retry_at_ = Clock::now() + backoff_;
+  backoff_ = std::min(backoff_ * 2, rc_.backoff_max);
+}
+
+void CanImuSource::reopen(std::chrono::milliseconds timeout) {
+  const auto now = Clock::now();
+  if (now < retry_at_) {
+    std::this_thread::sleep_for(std::min<Clock::duration>(retry_at_ - now, timeout));
+    throw DriverError(down_why_ + "; reconnecting");
+  }
+  try {
+    transport_ = open_can(spec_);
+  } catch (const std::exception& e) {
+    drop(e.what());
+    throw DriverError(down_why_ + "; reconnecting");
+  }
+  backoff_ = rc_.backoff_initial;
+  last_frame_at_ = Clock::now();
+  reconnects_.fetch_add(1, std::memory_order_relaxed);
+}
 
 size_t CanImuSource::read(std::span<ImuReading> out, std::chrono::milliseconds timeout) {
+  if (!transport_) reopen(timeout);
   size_t n = 0;
   bool waited = false;
   while (n < out.size()) {
     if (frames_pos_ == frames_len_) {
       // Block only while nothing is in hand; then take what is queued.
       const bool block = n == 0 && !waited;
-      frames_len_ = transport_->receive(frames_, block ? timeout : std::chrono::milliseconds(0));
+      try {
+        frames_len_ = transport_->receive(frames_, block ? timeout : std::chrono::milliseconds(0));
+      } catch (const std::exception& e) {
+        if (spec_.empty()) throw;
+        drop(e.what());
+        throw DriverError(down_why_ + "; reconnecting");
+      }
       frames_pos_ = 0;
       waited = true;
-      if (frames_len_ == 0) break;
+      if (frames_len_ == 0) {
+        if (!spec_.empty() && rc_.silence.count() > 0 &&
+            Clock::now() - last_frame_at_ > rc_.silence) {
+          drop(what_ + ": no frame for " + std::to_string(rc_.silence.count()) + " ms");
+          throw DriverError(down_why_ + "; reconnecting");
+        }
+        break;
+      }
+      last_frame_at_ = Clock::now();
     }
-    const auto now = std::chrono::steady_clock::now();
+    const auto now = Clock::now();
     proto::imu::Reading r;
     while (frames_pos_ < frames_len_ && n < out.size()) {
       if (decoder_.push(frames_[frames_pos_++], r) != proto::imu::FrameEvent::sample) continue;
@@ -53,8 +108,9 @@ proto::imu::StreamCounters CanImuSource::counters() const {
   return c;
 }
 
-std::unique_ptr<ImuSource> open_imu_source(std::string_view spec, uint32_t base_id) {
-  return std::make_unique<CanImuSource>(open_can(spec), base_id);
+std::unique_ptr<ImuSource> open_imu_source(std::string_view spec, uint32_t base_id,
+                                           ImuReconnect rc) {
+  return std::make_unique<CanImuSource>(std::string(spec), base_id, rc);
 }
 
 }  // namespace rig::drivers

@@ -209,6 +209,86 @@ TEST(Hil, KillNineThenRestartListsInterrupted) {
   EXPECT_EQ(runs[0]["state"], "interrupted");
 }
 
+/// Polls status until rig.ready equals `want`; false on timeout.
+bool wait_ready_is(RigFixture& rig, bool want, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    const json s = rig.request({{"cmd", "status"}});
+    if (s.is_object() && s["rig"].value("ready", !want) == want) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+/// Starts a short run (3 s windows) and waits for its end; returns its status.
+json short_run(RigFixture& rig) {
+  const json r = rig.request(
+      {{"cmd", "start"}, {"options", {{"align_s", 3}, {"dwell_s", 3}, {"label", "short"}}}});
+  if (!r.value("ok", false)) return r;
+  json st;
+  rig.wait_run(
+      [&](const json& run) {
+        st = run;
+        return run.value("state", "") != "running";
+      },
+      120s);
+  return st;
+}
+
+// GIVEN a run recording
+// WHEN rigd is killed (SIGKILL) mid-run, the table's watchdog lapses (no
+//      master refreshes it) and rigd is started again
+// THEN the next run's preflight clears the lapsed watchdog, says so (log and
+//      outcome.json), and the run completes (before: every start aborted
+//      "turntable: communication watchdog lapsed", forever)
+TEST(Hil, KilledMidRunThenRestartedTheNextRunSucceeds) {
+  RigFixture rig("hil-kill-watchdog");
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  auto [rc, out] = rig.rigctl({"start"});
+  ASSERT_EQ(rc, 0) << out;
+  ASSERT_TRUE(rig.wait_run([](const json& r) { return r.value("phase", "") == "rotate"; }));
+  rig.rigd->signal(SIGKILL);
+  ASSERT_TRUE(rig.rigd->wait(5s).has_value());
+  std::this_thread::sleep_for(1500ms);  // > the 1 s watchdog rigd armed: the table lapses
+  rig.start_rigd({}, "rigd2.log");
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["turntable"]["watchdog_lapsed"], true);
+  const json st = short_run(rig);
+  EXPECT_EQ(st.value("state", ""), "completed") << st.dump() << rig.rigd->output();
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const json oc = json::parse(slurp(dir / "outcome.json"));
+  ASSERT_TRUE(oc.contains("preflight_cleared_faults")) << oc.dump(2);
+  EXPECT_EQ(oc["preflight_cleared_faults"][0], "communication watchdog lapsed");
+  EXPECT_NE(rig.rigd->output().find("preflight: clearing latched faults"), std::string::npos);
+}
+
+// GIVEN rigd ready on the emulated rig
+// WHEN the emulator (table and IMU) is killed
+// THEN status says not ready within a few seconds and start answers
+//      rig_not_ready; AND WHEN the emulator is started again, every link
+//      reconnects (the IMU's socketcand link too), rigd is ready again and
+//      a run completes (before: the IMU link never came back, ready stayed
+//      true, start was accepted and aborted "imu dropout")
+TEST(Hil, EmulatorKilledAndRestartedRigdRecoversAndRuns) {
+  RigFixture rig("hil-relink");
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  rig.emulator->signal(SIGKILL);
+  ASSERT_TRUE(rig.emulator->wait(5s).has_value());
+  std::filesystem::remove(rig.dir / "truth.json");
+  ASSERT_TRUE(wait_ready_is(rig, false, 10s)) << rig.rigd->output();
+  const json refused = rig.request({{"cmd", "start"}});
+  EXPECT_EQ(refused.value("error", ""), "rig_not_ready") << refused.dump();
+  rig.start_emulator();
+  ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
+  const json st = short_run(rig);
+  EXPECT_EQ(st.value("state", ""), "completed") << st.dump() << rig.rigd->output();
+  EXPECT_NE(rig.rigd->output().find("rig ready again"), std::string::npos);
+}
+
 // GIVEN a run in a rotation
 // WHEN the e-stop line of the emulated table is asserted
 // THEN the run aborts with reason "estop", the axes stop, data kept
@@ -281,7 +361,8 @@ TEST(Hil, GpioEstopLineMidRotationStopsWithinOneControlCycle) {
   ASSERT_TRUE(oc.contains("safety")) << oc.dump(2) << rig.rigd->output();
   const json& sf = oc["safety"];
   EXPECT_EQ(sf["trip"], "estop");
-  EXPECT_EQ(sf["stop_error"], "");
+  EXPECT_EQ(sf["stop_acked"], true) << sf.dump();
+  EXPECT_FALSE(sf.contains("stop_error")) << sf.dump();
   const double cycle_ms = sf["control_cycle_ms"];
   const double line_to_ack_ms = sf["line_to_stop_acked_ms"];
   const double line_t_s = sf["line_t_s"];

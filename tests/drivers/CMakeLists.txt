@@ -22,3 +22,13 @@ set_tests_properties(drivers_mbpoll_rtu_pty PROPERTIES TIMEOUT 60 SKIP_RETURN_CO
 # CANopen CiA 402 driver against the emulated drives on the in-process bus.
 rig_add_gtest(canopen_tests canopen_test.cpp)
 target_link_libraries(canopen_tests PRIVATE rig_drivers rig_sim_serve)
+
+# The TurntableWorker through both protocols (stop lane, reconnect, stale
+# replies, fault causes) and the driver/emulator registries.
+rig_add_gtest(turntable_worker_tests turntable_worker_test.cpp)
+target_link_libraries(turntable_worker_tests PRIVATE rig_drivers rig_sim_serve)
+
+# Stop latency from stop_all() to the stop on the wire, both drivers, with
+# the other core busy: a measurement program (run by hand), not a test.
+add_executable(turntable_stop_latency turntable_stop_latency.cpp)
+target_link_libraries(turntable_stop_latency PRIVATE rig_drivers rig_sim_serve)

@@ -12,6 +12,7 @@
 #include "rig/calib/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/error.h"
+#include "rig/drivers/turntable_registry.h"
 #include "rig/proto/canopen.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/scenario.h"

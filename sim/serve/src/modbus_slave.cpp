@@ -1,5 +1,7 @@
 #include "rig/sim/serve/modbus_slave.h"
 
+#include <thread>
+
 #include <modbus/modbus.h>
 #include <sys/select.h>
 #include <unistd.h>
@@ -253,6 +255,8 @@ struct ModbusSlave::Impl {
     uint8_t req[MODBUS_TCP_MAX_ADU_LENGTH];
     const bool tcp = listen_fd >= 0;
     while (!stopping) {
+      if (const int ms = self.stall_ms_.exchange(0); ms > 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(ms));
       check_watchdog();
       refresh_map();  // the table runs on even when nobody asks
       fd_set rd;

@@ -8,16 +8,15 @@
 #include "rig/calib/cli_util.h"
 #include "rig/calib/run_format.h"
 #include "rig/calib/units.h"
-#include "rig/drivers/canopen_turntable.h"
+#include "rig/drivers/turntable_registry.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/serve/can_server.h"
-#include "rig/sim/serve/canopen_serve.h"
 #include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/gpio_server.h"
-#include "rig/sim/serve/modbus_slave.h"
 #include "rig/sim/serve/serve.h"
+#include "rig/sim/serve/turntable_registry.h"
 
 namespace rig::sim::serve {
 
@@ -36,7 +35,7 @@ void on_usr2(int) {
 struct ServeArgs {
   std::string scenario = "paper";
   uint64_t seed = 1;
-  std::string modbus = "modbus-tcp:127.0.0.1:1502";
+  std::string turntable = "modbus-tcp:127.0.0.1:1502";
   std::string imu = "socketcand:127.0.0.1:29536:can0";
   double time_scale = 1.0;
   std::optional<double> imu_rate_hz;
@@ -67,12 +66,7 @@ int run_serve(const ServeArgs& a) {
   if (a.imu_rate_hz) s.imu_rate_hz = *a.imu_rate_hz;
   if (a.latitude_deg) s.site.latitude_rad = *a.latitude_deg * kDeg;
   validate(s, "scenario " + a.scenario + " with the command-line options");
-  const bool canopen = drivers::is_canopen_spec(a.modbus);
-  std::vector<CanopenFault> faults;
-  for (const auto& f : a.canopen_faults) faults.push_back(parse_canopen_fault(f));
-  if (canopen) drivers::parse_canopen_spec(a.modbus);
-  if (!canopen && !faults.empty()) throw InputError("--canopen-fault needs a canopen: --turntable");
-  const auto tt_spec = canopen ? drivers::TurntableSpec{} : drivers::parse_turntable_spec(a.modbus);
+  drivers::check_turntable_spec(a.turntable);  // before anything is written or bound
   if (!a.truth_out.empty()) write_calibration(a.truth_out, truth_calibration(s));
 
   // The emulated rig, at rest at zero angles at simulated time 0.
@@ -86,18 +80,11 @@ int run_serve(const ServeArgs& a) {
   auto sim_now = [&pacer, &table, paced] { return paced ? pacer.sim_now() : table.now_s(); };
 
   auto bus = open_can_server(a.imu);
-  // The turntable: the Modbus slave, or CiA 402 drives on a CAN bus.
-  std::unique_ptr<ModbusSlave> slave;
-  std::unique_ptr<CanopenServe> drives;
-  if (canopen) {
-    drives = std::make_unique<CanopenServe>(a.modbus, a.imu, *bus, table, table_mutex, sim_now,
-                                            std::move(faults));
-    drives->start();
-  } else {
-    slave = std::make_unique<ModbusSlave>(table, table_mutex, sim_now, tt_spec,
-                                          SlaveOptions{*order, 1});
-    slave->start();
-  }
+  // The turntable of the protocol the transport string names (the Modbus
+  // slave, CiA 402 drives on a CAN bus, ...).
+  auto turntable = open_emulated_turntable(
+      a.turntable, {table, table_mutex, sim_now, a.imu, *bus, *order, a.canopen_faults});
+  turntable->start();
   PublisherOptions po;
   po.rate_hz = s.imu_rate_hz;
   po.time_scale = a.time_scale;
@@ -117,12 +104,12 @@ int run_serve(const ServeArgs& a) {
   std::fprintf(stderr,
                "rigsim serve: scenario %s, seed %llu: turntable on %s, IMU %.0f Hz on %s, "
                "time scale %g\n",
-               s.name.c_str(), static_cast<unsigned long long>(a.seed), a.modbus.c_str(),
+               s.name.c_str(), static_cast<unsigned long long>(a.seed), a.turntable.c_str(),
                s.imu_rate_hz, a.imu.c_str(), a.time_scale);
   bool estop = false, interlock_open = false;
   while (!g_stop && !pub.done()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    if (drives) drives->poll(sim_now());
+    turntable->poll(sim_now());
     // The table's own inputs, for safety tests: SIGUSR1 asserts the e-stop,
     // SIGUSR2 opens the door interlock (both latch until restart). With
     // --gpio the same button drives the GPIO line too, as one wired to both.
@@ -143,8 +130,7 @@ int run_serve(const ServeArgs& a) {
   }
   pub.stop();
   if (gpio) gpio->stop();
-  if (slave) slave->stop();
-  if (drives) drives->stop();
+  turntable->stop();
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::fprintf(stderr,
@@ -153,9 +139,7 @@ int run_serve(const ServeArgs& a) {
                pub.sim_time_s(), wall, wall > 0 ? pub.sim_time_s() / wall : 0.0,
                static_cast<unsigned long long>(pub.samples_sent()),
                wall > 0 ? static_cast<double>(pub.samples_sent()) / wall : 0.0,
-               pub.max_lag_s() * 1e3,
-               slave ? (std::to_string(slave->requests()) + " Modbus requests").c_str()
-                     : drives->summary().c_str());
+               pub.max_lag_s() * 1e3, turntable->summary().c_str());
   return kExitOk;
 }
 }  // namespace
@@ -174,7 +158,7 @@ ServeCommand add_serve_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--seed", args->seed, "random seed (table stop errors, IMU noise)")
       ->capture_default_str();
-  sub->add_option("--turntable,--modbus", args->modbus,
+  sub->add_option("--turntable,--modbus", args->turntable,
                   "turntable transport: modbus-tcp:HOST:PORT (listen), "
                   "modbus-rtu:DEVICE:BAUD:8N1 (e.g. one end of a pty pair) or "
                   "canopen:<CAN transport>:outer=N,middle=N,inner=N (three CiA 402 drives, "

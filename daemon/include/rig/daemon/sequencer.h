@@ -82,6 +82,11 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   void solve_worker();
   double eta_sensor_s() const;
   void check_safety(drivers::SafetyTrip trip);
+  /// Preflight: clears the latched faults rigd may clear (a lapsed watchdog,
+  /// a drive back after a lost link), never an e-stop or an open interlock.
+  void clear_latched_faults(const drivers::TurntableState& st);
+  void note_abort_stop(std::chrono::steady_clock::time_point asked,
+                       std::chrono::steady_clock::time_point at, const std::string& err);
 
   boost::asio::io_context& io_;
   RigHandles rig_;
@@ -113,6 +118,10 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   std::thread solver_;
   nlohmann::json options_;
   nlohmann::json safety_;
+  nlohmann::json abort_stop_;      ///< the abort's stop: acknowledged or failed (outcome.json)
+  nlohmann::json cleared_faults_;  ///< latched faults the preflight cleared (null = none)
+  bool clearing_faults_ = false;
+  uint64_t cleared_at_polls_ = 0;
 };
 
 /// Steps of `plan`, rates and accelerations from `timing` where the plan has none.

@@ -7,8 +7,9 @@
 //   canopen:socketcand:127.0.0.1:29536:can0:outer=1,middle=2,inner=3[,cpr=16777216]
 //          [,hb_timeout_ms=500]
 //
-// All bus traffic runs on one worker thread (connect() runs the start-up on
-// the caller's thread before starting it), as the Turntable contract asks.
+// A TurntableProtocol behind the TurntableWorker: bus traffic runs on the
+// worker's thread (connect() runs the start-up on the caller's thread
+// before starting it); the stop lane sends its quick stops from its own.
 #pragma once
 
 #include <array>
@@ -20,7 +21,7 @@
 #include <string_view>
 
 #include "rig/drivers/transport_spec.h"
-#include "rig/drivers/turntable.h"
+#include "rig/drivers/turntable_worker.h"
 
 namespace rig::drivers {
 
@@ -38,8 +39,11 @@ bool is_canopen_spec(std::string_view s);
 CanopenSpec parse_canopen_spec(std::string_view s);
 std::string to_string(const CanopenSpec& s);
 
-struct CanopenOptions {
-  std::chrono::milliseconds sync_period{10};       ///< SYNC producer period = state update period
+/// The worker's options (connect attempts, back-off; its poll period is
+/// sync_period) and CANopen's own.
+struct CanopenOptions : WorkerOptions {
+  /// SYNC producer period = state update period; set_poll_period() changes it (>= 2 ms).
+  std::chrono::milliseconds sync_period{10};
   std::chrono::milliseconds heartbeat_period{50};  ///< master's and drives' heartbeat producer
   /// A drive silent this long is lost; also written to each drive (0x1016)
   /// as its consumer time for the master's heartbeat.
@@ -47,30 +51,14 @@ struct CanopenOptions {
   std::chrono::milliseconds sdo_timeout{300};     ///< per expedited SDO transfer
   std::chrono::milliseconds state_timeout{2000};  ///< a CiA 402 transition or set-point ack
   uint8_t master_node = 0x7F;  ///< node id of the master's heartbeat (0x700 + id)
-  int connect_attempts = 3;    ///< by connect(); then forever in background
-  std::chrono::milliseconds backoff_initial{100};
-  std::chrono::milliseconds backoff_max{2000};
   /// Events worth a log line (EMCY, heartbeat loss, boot-ups, NMT), on the
   /// driver's thread; default: stderr with a "canopen:" prefix.
   std::function<void(const std::string&)> log;
 };
 
-class CanopenTurntable final : public Turntable {
+class CanopenTurntable final : public TurntableWorker {
  public:
   CanopenTurntable(CanopenSpec spec, CanopenOptions opt = {});
-  ~CanopenTurntable() override;
-
-  void connect() override;
-  std::string identification() const override;
-  std::string describe() const override;
-  void command_position(Axis a, double angle_rad, double speed_rad_s, Completion done) override;
-  void command_rate(Axis a, double rate_rad_s, Completion done) override;
-  void command_off(Axis a, Completion done) override;
-  void set_limits(Axis a, double max_rate_rad_s, double max_accel_rad_s2, Completion done) override;
-  void stop_all(Completion done) override;
-  void clear_faults(Completion done) override;
-  TurntableState state() const override;
-  void on_state(std::function<void(const TurntableState&)> cb) override;
 
   /// Bus counters for tests and status: SYNCs sent, TPDOs received, EMCYs.
   struct Counters {
@@ -79,8 +67,10 @@ class CanopenTurntable final : public Turntable {
   Counters counters() const;
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  struct Protocol;
+  CanopenTurntable(std::unique_ptr<Protocol> p, const CanopenOptions& opt);
+  static WorkerOptions worker_options(const CanopenOptions& opt);
+  const Protocol* protocol_ = nullptr;
 };
 
 /// Opens a canopen turntable with `opt` (not connected).

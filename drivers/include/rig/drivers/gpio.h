@@ -33,6 +33,9 @@ class GpioLines {
   /// Drives the "rig ready" output (no-op when unwired).
   virtual void set_ready(bool ready) = 0;
   virtual std::string describe() const = 0;
+  /// The lines answer (sim: the emulator's server is connected); local
+  /// lines always. While not, estop_asserted() is true (fail safe).
+  virtual bool connected() const { return true; }
   /// Calls `cb` (on the backend's thread) as soon as a level may have
   /// changed, so the caller can run its control cycle early; the levels are
   /// still read by the calls above. Backends without a thread never call it.

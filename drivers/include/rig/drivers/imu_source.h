@@ -39,20 +39,47 @@ class ImuSource {
   virtual std::string describe() const = 0;
 };
 
+/// How a source opened from a transport string gets its link back.
+struct ImuReconnect {
+  std::chrono::milliseconds backoff_initial{100};
+  std::chrono::milliseconds backoff_max{2000};
+  /// No frame at all for this long: the link is dead (a server gone without
+  /// closing); drop it and reconnect. 0 = never.
+  std::chrono::milliseconds silence{3000};
+};
+
 /// Decodes rig-imu-can/1 from a CAN transport. The per-frame path
 /// allocates nothing and takes no lock.
 class CanImuSource final : public ImuSource {
  public:
+  /// On `t` for good: a link failure is reported by every read().
   explicit CanImuSource(std::unique_ptr<CanTransport> t,
                         uint32_t base_id = proto::imu::kDefaultBaseId);
+  /// Opens `spec` and, when the link fails (closed, reset, silent), closes
+  /// it and opens it again with back-off; read() throws DriverError ("...;
+  /// reconnecting") while it is down.
+  CanImuSource(std::string spec, uint32_t base_id, ImuReconnect rc);
   size_t read(std::span<ImuReading> out, std::chrono::milliseconds timeout) override;
   proto::imu::StreamCounters counters() const override;
   double temperature_c() const override { return temperature_c_.load(std::memory_order_relaxed); }
-  std::string describe() const override { return transport_->describe(); }
+  std::string describe() const override { return what_; }
+  /// Links opened again after a failure.
+  uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
 
  private:
   void publish_counters();
+  /// Link down: opens it again when the back-off allows, else waits up to
+  /// `timeout` and throws.
+  void reopen(std::chrono::milliseconds timeout);
+  void drop(const std::string& why);
   std::unique_ptr<CanTransport> transport_;
+  std::string spec_;  ///< "" = no reconnection
+  std::string what_;
+  ImuReconnect rc_;
+  std::string down_why_;
+  std::chrono::milliseconds backoff_{0};
+  std::chrono::steady_clock::time_point retry_at_{}, last_frame_at_{};
+  std::atomic<uint64_t> reconnects_{0};
   proto::imu::StreamDecoder decoder_;
   std::array<CanFrame, 256> frames_{};
   size_t frames_len_ = 0, frames_pos_ = 0;  // frames read but not yet decoded
@@ -61,8 +88,10 @@ class CanImuSource final : public ImuSource {
   std::atomic<double> temperature_c_{std::numeric_limits<double>::quiet_NaN()};
 };
 
-/// Opens an IMU source from a CAN transport string.
+/// Opens an IMU source from a CAN transport string; it reconnects by itself.
+/// Throws InputError for a bad string, DriverError when the first connection fails.
 std::unique_ptr<ImuSource> open_imu_source(std::string_view spec,
-                                           uint32_t base_id = proto::imu::kDefaultBaseId);
+                                           uint32_t base_id = proto::imu::kDefaultBaseId,
+                                           ImuReconnect rc = {});
 
 }  // namespace rig::drivers

@@ -1,5 +1,8 @@
 // The turntable as the daemon sees it. Implementations: ModbusTurntable
-// (modbus_turntable.h) and CanopenTurntable (canopen_turntable.h, CiA 402).
+// (modbus_turntable.h) and CanopenTurntable (canopen_turntable.h, CiA 402),
+// both a TurntableProtocol behind the one TurntableWorker
+// (turntable_worker.h); open_turntable() (turntable_registry.h) picks one
+// by the transport string's prefix.
 //
 // Threading: implementations own a worker thread that does every blocking
 // exchange. Commands return at once and report through `Completion` on that
@@ -24,15 +27,37 @@ std::string_view axis_name(Axis a);
 
 enum class AxisMode { off, position, rate };
 
+/// Why an axis (or the table) is faulted, whatever the protocol. The raw
+/// code and the protocol's own text sit beside it in AxisState.
+enum class FaultCause {
+  none,
+  estop,            ///< stopped by the e-stop
+  interlock,        ///< stopped because the door interlock opened
+  limit,            ///< a travel or rate limit
+  following_error,  ///< position error too large
+  drive_fault,      ///< drive / amplifier fault
+  link_lost,        ///< the drive stopped answering (e.g. CANopen heartbeat) or restarted
+  watchdog,         ///< the table's communication watchdog lapsed (master went silent)
+  other,
+};
+/// "estop", "interlock", "limit", "following_error", "drive_fault",
+/// "link_lost", "watchdog", "other", "none".
+std::string_view fault_cause_name(FaultCause c);
+/// Faults rigd may clear by itself before a run (preflight): left by a
+/// previous master's silence (watchdog) or a drive that answers again
+/// (link_lost). Never an e-stop, an open interlock, a limit or a drive fault.
+bool fault_clearable_by_preflight(FaultCause c);
+
 struct AxisState {
   AxisMode mode = AxisMode::off;  ///< mode in force
   double angle_rad = 0;           ///< actual angle, continuous multi-turn (rad)
   double rate_rad_s = 0;          ///< actual rate (rad/s)
   bool in_position = false, moving = false, at_rate = false, homed = false, limit = false,
        fault = false;
-  uint16_t fault_code = 0;  ///< 0 = none; text: fault_text()
-  std::string
-      fault_detail;  ///< the driver's own text for the fault (e.g. a decoded EMCY); "" = by code
+  FaultCause fault_cause = FaultCause::none;  ///< set while `fault`
+  uint16_t fault_code = 0;   ///< the protocol's raw code (Modbus fault code, CANopen EMCY); 0 none
+  std::string fault_detail;  ///< the protocol's text for the fault; "" = none
+  /// fault_detail, or the cause's name when the protocol gave no text.
   std::string fault_text() const;
 };
 
@@ -77,7 +102,12 @@ class Turntable {
   /// Limits for later moves: rate (rad/s), acceleration (rad/s^2).
   virtual void set_limits(Axis a, double max_rate_rad_s, double max_accel_rad_s2,
                           Completion done = {}) = 0;
-  /// Stops every axis; jumps the command queue.
+  /// Stops every axis at once: the stop goes on the wire within
+  /// milliseconds even while a command waits on an axis that does not
+  /// answer. That command and every command submitted before the stop fail
+  /// ("cancelled by stop all"). `done` reports the stop: "" = sent (and,
+  /// where the protocol answers, acknowledged), else why it failed (e.g.
+  /// not connected).
   virtual void stop_all(Completion done = {}) = 0;
   /// Clears axis faults and a lapsed watchdog.
   virtual void clear_faults(Completion done = {}) = 0;
@@ -87,14 +117,9 @@ class Turntable {
   /// Called on the driver's thread after every poll.
   virtual void on_state(std::function<void(const TurntableState&)> cb) = 0;
   /// Changes the state poll period (wall time; 0 = back to back, as fast
-  /// as the link answers), from any thread. Drivers whose state arrives on
-  /// a bus clock of their own may ignore it.
-  virtual void set_poll_period(std::chrono::microseconds period) { (void)period; }
+  /// as the link answers), from any thread. CANopen: the SYNC period
+  /// (at least 2 ms).
+  virtual void set_poll_period(std::chrono::microseconds period) = 0;
 };
-
-/// Opens the turntable named by a transport string (modbus-tcp:, modbus-rtu:,
-/// canopen:)
-/// without connecting. Throws InputError for a bad string.
-std::unique_ptr<Turntable> open_turntable(std::string_view spec);
 
 }  // namespace rig::drivers

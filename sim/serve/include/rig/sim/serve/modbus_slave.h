@@ -37,12 +37,16 @@ class ModbusSlave {
   uint64_t exceptions() const { return exceptions_.load(); }
   /// For tests: make the next `n` requests go unanswered (a timeout).
   void drop_next(int n) { drop_.store(n); }
+  /// For tests: the slave stops serving for `ms` (as under SIGSTOP), then
+  /// answers every request that queued up meanwhile, late.
+  void stall_for(int ms) { stall_ms_.store(ms); }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::atomic<uint64_t> requests_{0}, exceptions_{0};
   std::atomic<int> drop_{0};
+  std::atomic<int> stall_ms_{0};
 };
 
 }  // namespace rig::sim::serve

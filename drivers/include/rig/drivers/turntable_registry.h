@@ -1,0 +1,36 @@
+// The turntable drivers by transport prefix: the one place rigd, `rigd
+// --check` and the tests turn a transport string into a driver. Adding a
+// protocol adds one line to the table in turntable_registry.cpp (and its
+// emulator one line to sim/serve's registry, which a test compares).
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rig/drivers/turntable.h"
+
+namespace rig::drivers {
+
+/// What every driver takes from rigd's configuration.
+struct TurntableSettings {
+  std::chrono::microseconds poll_period{50000};  ///< state poll (CANopen: SYNC) period
+  /// Driver events worth a log line (EMCY, heartbeat loss, ...); empty = stderr.
+  std::function<void(const std::string&)> log;
+};
+
+/// The registered prefixes ("modbus-tcp", "modbus-rtu", "canopen"), in order.
+std::vector<std::string> turntable_prefixes();
+/// Checks a transport string without opening anything; returns it in its
+/// canonical form. Throws InputError naming the string, the fault and
+/// every registered form.
+std::string check_turntable_spec(std::string_view spec);
+/// Opens (does not connect) the driver the string's prefix names. Throws
+/// InputError as check_turntable_spec().
+std::unique_ptr<Turntable> open_turntable(std::string_view spec,
+                                          const TurntableSettings& settings = {});
+
+}  // namespace rig::drivers

@@ -1,0 +1,177 @@
+// Stop latency of both turntable drivers, from rigd's decision (the
+// stop_all() call) to the stop on the wire, over many trips with the other
+// core kept busy, idle and while another command waits on an axis that
+// does not answer. A measurement program, run by hand:
+//   turntable_stop_latency [trips]        (default 1000 per case)
+// Modbus TCP (loopback, the emulated slave): time to the table's
+// acknowledgement of the stop (an upper bound of "on the wire"). CANopen
+// (in-process bus, the emulated drives): time until a quick-stop
+// controlword is seen on the bus by another endpoint.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <future>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "../loopback_port.h"
+#include "rig/calib/units.h"
+#include "rig/drivers/canopen_turntable.h"
+#include "rig/drivers/modbus_turntable.h"
+#include "rig/proto/canopen.h"
+#include "rig/sim/pacer.h"
+#include "rig/sim/scenario.h"
+#include "rig/sim/serve/cia402_drives.h"
+#include "rig/sim/serve/emulated_rig.h"
+#include "rig/sim/serve/modbus_slave.h"
+
+using namespace rig;
+using namespace rig::drivers;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+namespace co = rig::proto::canopen;
+
+namespace {
+
+void report(const char* name, std::vector<double> ms) {
+  if (ms.empty()) {
+    std::printf("%-58s no samples\n", name);
+    return;
+  }
+  std::sort(ms.begin(), ms.end());
+  auto q = [&](double p) {
+    return ms[std::min(ms.size() - 1, static_cast<size_t>(p * ms.size()))];
+  };
+  std::printf("%-58s n=%zu p50 %.3f ms  p99 %.3f ms  max %.3f ms\n", name, ms.size(), q(0.50),
+              q(0.99), ms.back());
+}
+
+double since_ms(Clock::time_point t0, Clock::time_point t1) {
+  return std::chrono::duration<double, std::milli>(t1 - t0).count();
+}
+
+/// Waits for a completion; returns when it ran.
+struct Done {
+  std::shared_ptr<std::promise<Clock::time_point>> p =
+      std::make_shared<std::promise<Clock::time_point>>();
+  std::future<Clock::time_point> f = p->get_future();
+  Completion cb() {
+    return [p = p](const std::string&) { p->set_value(Clock::now()); };
+  }
+};
+
+void modbus(int trips) {
+  sim::serve::SimTable table{sim::TurntableConfig{}, 1};
+  std::mutex m;
+  const auto t0 = Clock::now();
+  const std::string spec = "modbus-tcp:127.0.0.1:" + std::to_string(test_support::free_port());
+  sim::serve::ModbusSlave slave(
+      table, m, [t0] { return std::chrono::duration<double>(Clock::now() - t0).count(); },
+      parse_turntable_spec(spec));
+  slave.start();
+  ModbusOptions o;
+  o.poll_period = 10ms;
+  o.response_timeout = 50ms;
+  o.request_retries = 1;
+  o.watchdog_timeout = 0ms;
+  ModbusTurntable tt(parse_turntable_spec(spec), o);
+  tt.connect();
+  std::vector<double> idle, waiting;
+  for (int k = 0; k < trips; ++k) {
+    Done d;
+    const auto a = Clock::now();
+    tt.stop_all(d.cb());
+    idle.push_back(since_ms(a, d.f.get()));
+    std::this_thread::sleep_for(2ms);
+  }
+  report("Modbus TCP, polling every 10 ms: stop acknowledged", idle);
+  for (int k = 0; k < trips; ++k) {
+    slave.drop_next(1);  // the command's request goes unanswered: it waits its 50 ms timeout
+    Done cmd, d;
+    tt.command_off(Axis::outer, cmd.cb());
+    std::this_thread::sleep_for(5ms);
+    const auto a = Clock::now();
+    tt.stop_all(d.cb());
+    waiting.push_back(since_ms(a, d.f.get()));
+    cmd.f.wait();
+  }
+  report("Modbus TCP, a request waiting on the table: stop acknowledged", waiting);
+}
+
+void canopen(int trips) {
+  sim::Scenario s = sim::load_scenario("paper");
+  sim::serve::SimTable table{sim::turntable_config(s), 7};
+  std::mutex m;
+  sim::Pacer pacer{50.0};
+  pacer.start(0.0);
+  const std::string name = "stop-latency";
+  auto bus = VirtualCanBus::get(name)->open();
+  sim::serve::Cia402Drives drives(*bus, table, m, [&pacer] { return pacer.sim_now(); });
+  drives.start();
+  CanopenOptions o;
+  o.sync_period = 10ms;
+  o.sdo_timeout = 10000ms;
+  o.heartbeat_timeout = 120000ms;  // the silenced drive is never declared lost here
+  o.log = [](const std::string&) {};
+  CanopenTurntable tt(parse_canopen_spec("canopen:virtual:" + name + ":outer=1,middle=2,inner=3"),
+                      o);
+  tt.connect();
+  auto watch = VirtualCanBus::get(name)->open();
+  std::array<CanFrame, 256> f{};
+  auto quick_stop_seen = [&]() -> Clock::time_point {
+    for (;;) {
+      const size_t n = watch->receive(f, 1ms);
+      for (size_t i = 0; i < n; ++i) {
+        const uint32_t fn = f[i].id & 0x780;
+        if ((fn == co::kCobRpdo1 || fn == co::kCobRpdo2) &&
+            (f[i].data[0] | f[i].data[1] << 8) == co::kCwQuickStop)
+          return Clock::now();
+      }
+    }
+  };
+  auto drain = [&] {
+    while (watch->receive(f, 0ms) > 0) {
+    }
+  };
+  std::vector<double> idle, waiting;
+  for (int k = 0; k < trips; ++k) {
+    drain();
+    const auto a = Clock::now();
+    tt.stop_all({});
+    idle.push_back(since_ms(a, quick_stop_seen()));
+    std::this_thread::sleep_for(2ms);
+  }
+  report("CANopen, SYNC every 10 ms: quick stop on the bus", idle);
+  drives.silence(1);
+  for (int k = 0; k < trips; ++k) {
+    Done cmd;
+    tt.command_position(Axis::middle, (k % 2 ? 1 : -1) * kDeg, 5 * kDeg, cmd.cb());
+    std::this_thread::sleep_for(5ms);  // the move waits on the silent drive's SDO answer
+    drain();
+    const auto a = Clock::now();
+    tt.stop_all({});
+    waiting.push_back(since_ms(a, quick_stop_seen()));
+    cmd.f.wait();
+  }
+  report("CANopen, a move waiting on a silent drive: quick stop on the bus", waiting);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int trips = argc > 1 ? std::max(1, std::atoi(argv[1])) : 1000;
+  std::atomic<bool> stop{false};
+  std::thread burner([&] {  // keeps the other core busy
+    volatile uint64_t x = 0;
+    while (!stop.load(std::memory_order_relaxed)) x = x + 1;
+  });
+  std::printf("stop latency, %d trips per case, one core kept busy:\n", trips);
+  modbus(trips);
+  canopen(trips);
+  stop = true;
+  burner.join();
+  return 0;
+}
