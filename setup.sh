@@ -14,7 +14,7 @@ cd "$(dirname "$0")"
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libmodbus-dev libgpiod-dev gpiod
-  libboost-dev libboost-system-dev
+  libboost-dev libboost-system-dev libssl-dev
   libspdlog-dev libfmt-dev nlohmann-json3-dev libcli11-dev libtomlplusplus-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox can-utils mbpoll python3 python3-can python3-pymodbus

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "rig/calib/run_format.h"
+#include "rig/daemon/plan_store.h"
+#include "rig/daemon/tls.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/transport_spec.h"
 
@@ -40,6 +42,14 @@ class Section {
     if (!n->is_string()) fail(k, "must be a string (in double quotes)");
     out = n->value<std::string>().value();
   }
+  void flag(const std::string& k, bool& out) {
+    known_.push_back(k);
+    if (!t_) return;
+    const auto* n = t_->get(k);
+    if (!n) return;
+    if (!n->is_boolean()) fail(k, "must be true or false");
+    out = n->as_boolean()->get();
+  }
   /// A number > lo (or >= lo when `inclusive`) and <= hi.
   void num(const std::string& k, double& out, double lo, double hi, bool inclusive,
            const std::string& unit) {
@@ -49,7 +59,9 @@ class Section {
     if (!n) return;
     if (!n->is_number())
       fail(k, "must be a number" + (unit.empty() ? std::string() : " (" + unit + ")"));
-    const double v = n->value<double>().value();
+    const auto d = n->value<double>();
+    if (!d) fail(k, "is not representable as a number; use a value in range");
+    const double v = *d;
     const bool ok = std::isfinite(v) && (inclusive ? v >= lo : v > lo) && v <= hi;
     if (!ok) {
       std::ostringstream m;
@@ -167,7 +179,9 @@ Config parse_config(const std::string& text, const std::string& where) {
   {
     Section s(tab("plan"), "plan", where);
     PlanConfig& p = c.plan;
+    std::string plan_dir = c.plan_dir.string();
     s.str("name", p.name);
+    s.str("dir", plan_dir);
     s.num("align_s", p.align_s, 0.0, 86400.0, false, "s");
     s.num("dwell_s", p.dwell_s, 0.0, 86400.0, false, "s");
     double rate = p.rate_radps / kDeg, accel = p.accel_radps2 / kDeg,
@@ -180,11 +194,15 @@ Config parse_config(const std::string& text, const std::string& where) {
     p.rate_radps = rate * kDeg;
     p.accel_radps2 = accel * kDeg;
     p.move_rate_radps = move * kDeg;
-    if (p.name.empty()) s.fail("name", "use \"equal-interval\" or the path of a plan file");
-    if (p.name != "equal-interval" && !std::filesystem::is_regular_file(p.name))
-      s.fail("name", "\"" + p.name +
-                         "\" is neither \"equal-interval\" nor an existing plan file; fix the "
-                         "name or the path");
+    if (plan_dir.empty()) s.fail("dir", "must name the directory of the plan files");
+    c.plan_dir = plan_dir;
+    if (c.plan_dir.is_relative())
+      c.plan_dir = std::filesystem::path(where).parent_path() / plan_dir;
+    try {
+      load_plan(c.plan_dir, p.name);
+    } catch (const InputError& e) {
+      s.fail("name", std::string(e.what()) + "; fix the name, [plan] dir or the plan file");
+    }
   }
   {
     Section s(tab("storage"), "storage", where);
@@ -196,11 +214,17 @@ Config parse_config(const std::string& text, const std::string& where) {
   }
   {
     Section s(tab("control"), "control", where);
-    std::string token_file;
+    std::string token_file, tls_cert, tls_key;
     s.str("unix", c.unix_socket);
     s.str("tcp", c.tcp);
     s.str("token_file", token_file);
+    s.str("tls_cert", tls_cert);
+    s.str("tls_key", tls_key);
+    s.flag("insecure", c.insecure);
+    s.num("idle_timeout_s", c.idle_timeout_s, 0.0, 86400.0, false, "s");
     s.finish();
+    c.tls_cert = tls_cert;
+    c.tls_key = tls_key;
     c.token_file = token_file;
     if (c.unix_socket.empty() && c.tcp.empty())
       s.fail("unix", "both control listeners are off; set unix (a socket path) or tcp");
@@ -216,13 +240,34 @@ Config parse_config(const std::string& text, const std::string& where) {
       }
       if (token_file.empty())
         s.fail("token_file", "required when tcp is on: name a file holding the access token");
-      std::ifstream in(token_file);
-      if (!in) s.fail("token_file", "\"" + token_file + "\" cannot be read; check path and mode");
-      std::getline(in, c.token);
-      while (!c.token.empty() && std::isspace(static_cast<unsigned char>(c.token.back())))
-        c.token.pop_back();
+      try {
+        c.token = read_token_file(token_file, "[control] token_file");
+      } catch (const InputError& e) {
+        throw InputError(where + ": " + e.what());
+      }
       if (c.token.size() < 8)
         s.fail("token_file", "\"" + token_file + "\" holds no token of 8 characters or more");
+      if (tls_cert.empty() != tls_key.empty())
+        s.fail(tls_cert.empty() ? "tls_cert" : "tls_key",
+               "tls_cert and tls_key go together: set both (PEM certificate and its key)");
+      if (tls_cert.empty() && !c.insecure)
+        s.fail("tcp",
+               "TCP without TLS sends the token in clear: set tls_cert and tls_key (PEM), or "
+               "insecure = true for plain TCP on a trusted network");
+      if (!tls_cert.empty() && c.insecure)
+        s.fail("insecure", "is true while tls_cert is set; remove one of them");
+      if (!tls_cert.empty()) {
+        try {
+          make_server_tls(c.tls_cert, c.tls_key);
+        } catch (const InputError& e) {
+          throw InputError(where + ": " + e.what());
+        }
+      }
+    } else if (!tls_cert.empty() || !tls_key.empty() || c.insecure) {
+      s.fail(!tls_cert.empty()  ? "tls_cert"
+             : !tls_key.empty() ? "tls_key"
+                                : "insecure",
+             "is set but tcp is off; set tcp = \"HOST:PORT\" or remove it");
     }
   }
   {

@@ -6,6 +6,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <boost/asio/thread_pool.hpp>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -15,9 +16,11 @@
 #include "rig/calib/run_format.h"
 #include "rig/daemon/control_server.h"
 #include "rig/daemon/imu_stream.h"
+#include "rig/daemon/plan_store.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/sd_notify.h"
 #include "rig/daemon/sequencer.h"
+#include "rig/daemon/tls.h"
 #include "rig/daemon/version.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/gpio.h"
@@ -35,6 +38,12 @@ namespace {
 constexpr auto kControlCycle = 5ms;   // safety checks and sequencing
 constexpr auto kWatchPeriod = 200ms;  // progress events to watchers
 
+ControlLimits control_limits(const Config& c) {
+  ControlLimits l;
+  l.idle = std::chrono::milliseconds(std::lround(c.idle_timeout_s * 1000.0));
+  return l;
+}
+
 json num_or_null(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
 }
@@ -46,10 +55,14 @@ struct Daemon::Impl {
         store(cfg.storage_dir),
         server(
             io, [this](const json& r, const std::shared_ptr<Session>& s) { return handle(r, s); },
-            cfg.token) {}
+            cfg.token, control_limits(cfg)) {}
 
   Config cfg;
   asio::io_context io;
+  /// Reads plan files off the event loop (one at a time); destroyed, and
+  /// so joined, before `io`.
+  asio::thread_pool plan_reader{1};
+  bool plan_loading = false;  ///< a start waits for its plan file
   RunStore store;
   ControlServer server;
   Notifier notifier;
@@ -86,8 +99,11 @@ struct Daemon::Impl {
       std::string host;
       unsigned short port = 0;
       split_host_port(cfg.tcp, "[control] tcp", host, port);
-      port = server.listen_tcp(host, port);
-      spdlog::info("control: listening on tcp {}:{} (token required)", host, port);
+      const bool tls = !cfg.tls_cert.empty();
+      port =
+          server.listen_tcp(host, port, tls ? make_server_tls(cfg.tls_cert, cfg.tls_key) : nullptr);
+      spdlog::info("control: listening on tcp {}:{} ({}, token required)", host, port,
+                   tls ? "TLS" : "plain: insecure = true");
     }
   }
 
@@ -338,7 +354,7 @@ struct Daemon::Impl {
       r["active"] = seq && !seq->done();
       return r;
     }
-    if (cmd == "start") return start(req);
+    if (cmd == "start") return start(req, sess);
     if (cmd == "abort") {
       if (!seq || !seq->recording()) return error_reply("no_run", "no run is being recorded");
       std::string reason = "requested";
@@ -396,11 +412,8 @@ struct Daemon::Impl {
                                           "runs or result");
   }
 
-  json start(const json& req) {
-    if (!rig_ready) return error_reply("rig_not_ready", "the rig is not reachable: " + rig_error);
-    if (seq && !seq->done())
-      return error_reply("busy", "run " + seq->id() + " is in progress (" + seq->status_line() +
-                                     "); abort it or wait for it to finish");
+  json start(const json& req, const std::shared_ptr<Session>& sess) {
+    if (json refused = start_refused(); !refused.is_null()) return refused;
     PlanConfig timing = cfg.plan;
     json opts = req.value("options", json::object());
     if (!opts.is_object()) return error_reply("bad_request", "\"options\" must be an object");
@@ -431,13 +444,42 @@ struct Daemon::Impl {
         return error_reply("bad_request", "option \"" + k + "\" has a bad value (" + v.dump() +
                                               "); numbers must be > 0, plan and label strings");
     }
-    calib::Plan plan;
-    try {
-      plan = timing.name == "equal-interval" ? calib::equal_interval_plan()
-                                             : calib::read_plan_file(timing.name);
-    } catch (const std::exception& e) {
-      return error_reply("bad_plan", e.what());
-    }
+    if (timing.name == kBuiltinPlan) return begin_run(calib::equal_interval_plan(), timing, opts);
+    if (const std::string p = plan_name_problem(timing.name); !p.empty())
+      return error_reply("bad_plan", "plan \"" + timing.name + "\" " + p + "; give \"" +
+                                         kBuiltinPlan +
+                                         "\" or the name of a plan file in rigd's plan directory");
+    // The file is read on the plan reader; the loop keeps serving meanwhile.
+    plan_loading = true;
+    sess->defer();
+    asio::post(plan_reader, [this, sess, timing, opts, dir = cfg.plan_dir] {
+      std::optional<calib::Plan> plan;
+      std::string error;
+      try {
+        plan = load_plan(dir, timing.name);
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+      asio::post(io, [this, sess, timing, opts, plan = std::move(plan), error]() mutable {
+        plan_loading = false;
+        sess->complete(plan ? begin_run(std::move(*plan), timing, opts)
+                            : error_reply("bad_plan", error));
+      });
+    });
+    return nullptr;
+  }
+  /// Why a run cannot start now (null: it can).
+  json start_refused() const {
+    if (!rig_ready) return error_reply("rig_not_ready", "the rig is not reachable: " + rig_error);
+    if (plan_loading)
+      return error_reply("busy", "another start is reading its plan file; try again");
+    if (seq && !seq->done())
+      return error_reply("busy", "run " + seq->id() + " is in progress (" + seq->status_line() +
+                                     "); abort it or wait for it to finish");
+    return nullptr;
+  }
+  json begin_run(calib::Plan plan, const PlanConfig& timing, const json& opts) {
+    if (json refused = start_refused(); !refused.is_null()) return refused;
     if (seq) seq->join();
     const std::string id = store.new_id();
     auto s = std::make_shared<Sequencer>(io, RigHandles{*table, *stream}, cfg, std::move(plan),

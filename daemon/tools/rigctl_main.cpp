@@ -1,6 +1,6 @@
 // rigctl: the control client of rigd (proto/control.md).
-//   rigctl [--socket PATH | --tcp HOST:PORT --token-file F] start|status|watch|abort|runs|result
-//   [--json]
+//   rigctl [--socket PATH | --tcp HOST:PORT --token-file F [--tls-ca CA]]
+//   start|status|watch|abort|runs|result [--json]
 #include <unistd.h>
 
 #include <boost/asio/connect.hpp>
@@ -8,6 +8,8 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/local/stream_protocol.hpp>
 #include <boost/asio/read_until.hpp>
+#include <boost/asio/ssl/host_name_verification.hpp>
+#include <boost/asio/ssl/stream.hpp>
 #include <boost/asio/streambuf.hpp>
 #include <boost/asio/write.hpp>
 #include <cmath>
@@ -20,6 +22,7 @@
 #include "rig/calib/imu_errors.h"
 #include "rig/calib/report.h"
 #include "rig/daemon/config.h"
+#include "rig/daemon/tls.h"
 #include "rig/daemon/version.h"
 
 namespace asio = boost::asio;
@@ -29,23 +32,40 @@ namespace {
 
 constexpr int kExitAborted = 3;  ///< watch: the run ended aborted
 
-/// One connection: banner, then request/response lines.
+/// One connection: banner, then request/response lines. Over TCP the
+/// session authenticates first ({"cmd":"auth"}), over TLS when `tls_ca` is
+/// given (the certificate must chain to it and name the host of --tcp).
 class Client {
  public:
-  Client(const std::string& socket_path, const std::string& tcp, const std::string& token)
-      : token_(token) {
+  Client(const std::string& socket_path, const std::string& tcp, const std::string& token,
+         const std::string& tls_ca) {
     if (!tcp.empty()) {
       std::string host;
       unsigned short port = 0;
       rig::daemon::split_host_port(tcp, "--tcp", host, port);
-      auto s = std::make_unique<asio::ip::tcp::socket>(io_);
+      asio::ip::tcp::socket s(io_);
       asio::ip::tcp::resolver res(io_);
       try {
-        asio::connect(*s, res.resolve(host, std::to_string(port)));
+        asio::connect(s, res.resolve(host, std::to_string(port)));
       } catch (const boost::system::system_error& e) {
         throw std::runtime_error("cannot connect to rigd at " + tcp + ": " + e.what());
       }
-      tcp_ = std::move(s);
+      if (!tls_ca.empty()) {
+        tls_ctx_ = rig::daemon::make_client_tls(tls_ca);
+        tls_ = std::make_unique<asio::ssl::stream<asio::ip::tcp::socket>>(std::move(s), *tls_ctx_);
+        tls_->set_verify_callback(asio::ssl::host_name_verification(host));
+        boost::system::error_code ec;
+        asio::ip::make_address(host, ec);
+        if (ec)  // a host name, not an address: send it (SNI)
+          SSL_set_tlsext_host_name(tls_->native_handle(), host.c_str());
+        tls_->handshake(asio::ssl::stream_base::client, ec);
+        if (ec)
+          throw std::runtime_error("TLS with rigd at " + tcp + " failed: " + ec.message() +
+                                   " (the certificate must chain to --tls-ca and name " + host +
+                                   "; a plain listener (insecure = true) needs no --tls-ca)");
+      } else {
+        tcp_ = std::make_unique<asio::ip::tcp::socket>(std::move(s));
+      }
     } else {
       auto s = std::make_unique<asio::local::stream_protocol::socket>(io_);
       try {
@@ -56,25 +76,34 @@ class Client {
       }
       unix_ = std::move(s);
     }
-    banner_ = read();
+    try {
+      banner_ = read();
+    } catch (const std::exception& e) {
+      if (tcp_)
+        throw std::runtime_error("no banner from rigd at " + tcp + " (" + e.what() +
+                                 "); a TLS listener needs --tls-ca FILE");
+      throw;
+    }
     if (banner_.value("protocol", "") != rig::daemon::kProtocol)
       throw std::runtime_error("the peer is not rigd (" + banner_.dump() + ")");
+    if (!tcp.empty()) {
+      const json r = request({{"cmd", "auth"}, {"token", token}});
+      if (!r.value("ok", false))
+        throw std::runtime_error("rigd refused the token: " + r.value("message", "") + " (" +
+                                 r.value("error", "") + ")");
+    }
   }
 
-  json request(json req) {
-    if (!token_.empty()) req["token"] = token_;
+  json request(const json& req) {
     const std::string line = req.dump() + "\n";
-    if (tcp_)
-      asio::write(*tcp_, asio::buffer(line));
-    else
-      asio::write(*unix_, asio::buffer(line));
+    with_stream([&](auto& s) { asio::write(s, asio::buffer(line)); });
     return read();
   }
   /// Next line from rigd; throws when the connection closes.
   json read() {
     boost::system::error_code ec;
-    const size_t n =
-        tcp_ ? asio::read_until(*tcp_, buf_, '\n', ec) : asio::read_until(*unix_, buf_, '\n', ec);
+    size_t n = 0;
+    with_stream([&](auto& s) { n = asio::read_until(s, buf_, '\n', ec); });
     if (ec) throw std::runtime_error("connection to rigd lost (" + ec.message() + ")");
     std::string line(asio::buffers_begin(buf_.data()),
                      asio::buffers_begin(buf_.data()) + static_cast<std::ptrdiff_t>(n));
@@ -85,11 +114,21 @@ class Client {
   }
 
  private:
+  template <class F>
+  void with_stream(F f) {
+    if (tls_)
+      f(*tls_);
+    else if (tcp_)
+      f(*tcp_);
+    else
+      f(*unix_);
+  }
   asio::io_context io_;
+  std::shared_ptr<asio::ssl::context> tls_ctx_;
+  std::unique_ptr<asio::ssl::stream<asio::ip::tcp::socket>> tls_;
   std::unique_ptr<asio::ip::tcp::socket> tcp_;
   std::unique_ptr<asio::local::stream_protocol::socket> unix_;
   asio::streambuf buf_;
-  std::string token_;
   json banner_;
 };
 
@@ -204,11 +243,14 @@ int do_status(Client& c, bool as_json) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rigctl: control client for rigd", "rigctl"};
-  std::string socket_path = "/run/rigd/rigd.sock", tcp, token_file;
+  std::string socket_path = "/run/rigd/rigd.sock", tcp, token_file, tls_ca;
   bool as_json = false;
   app.add_option("--socket", socket_path, "rigd's Unix control socket")->capture_default_str();
   app.add_option("--tcp", tcp, "rigd's TCP listener HOST:PORT (needs --token-file)");
-  app.add_option("--token-file", token_file, "file holding the access token (TCP)");
+  app.add_option("--token-file", token_file, "file holding the access token (TCP; mode 600)");
+  app.add_option("--tls-ca", tls_ca,
+                 "TLS to the TCP listener: PEM CA certificate(s) the listener's certificate "
+                 "must chain to; its name is checked against the host of --tcp");
   app.add_flag("--json", as_json, "print rigd's JSON replies");
   app.require_subcommand(1, 1);
   auto* start = app.add_subcommand("start", "start a calibration run");
@@ -217,7 +259,8 @@ int main(int argc, char** argv) {
   start->add_option("--align", align_s, "alignment window after each position move (s)");
   start->add_option("--dwell", dwell_s, "dwell after each rotation (s)");
   start->add_option("--rate", rate_dps, "rotation rate (deg/s)");
-  start->add_option("--plan", plan, "\"equal-interval\" or a plan file on rigd's host");
+  start->add_option("--plan", plan,
+                    "\"equal-interval\" or the NAME of a plan file in rigd's plan directory");
   start->add_option("--label", label, "free text kept with the run");
   bool start_watch = false;
   start->add_flag("--watch", start_watch, "then watch the run until it ends");
@@ -238,15 +281,10 @@ int main(int argc, char** argv) {
   return rig::run_tool(app, argc, argv, [&]() -> int {
     if (!tcp.empty() && token_file.empty())
       throw rig::InputError("--tcp needs --token-file: rigd's TCP listener requires the token");
+    if (!tls_ca.empty() && tcp.empty()) throw rig::InputError("--tls-ca needs --tcp HOST:PORT");
     std::string token;
-    if (!token_file.empty()) {
-      std::ifstream in(token_file);
-      if (!in) throw rig::InputError("--token-file " + token_file + ": cannot be read");
-      std::getline(in, token);
-      while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back())))
-        token.pop_back();
-    }
-    Client c(socket_path, tcp, token);
+    if (!token_file.empty()) token = rig::daemon::read_token_file(token_file, "--token-file");
+    Client c(socket_path, tcp, token, tls_ca);
     if (start->parsed()) {
       json opts = json::object();
       if (align_s > 0) opts["align_s"] = align_s;

@@ -2,7 +2,8 @@
 # hardware-in-loop runs (emulator + rigd + rigctl as separate processes).
 # The emulated rig is `rigsim serve --scenario paper` (real emulator physics).
 
-rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp report_test.cpp)
+rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp report_test.cpp control_test.cpp
+              tls_test.cpp plan_dir_test.cpp)
 target_link_libraries(daemon_tests PRIVATE rig_daemon)
 target_compile_definitions(daemon_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(daemon_tests rigd rigctl rigsim)

@@ -1,5 +1,9 @@
 // rigd configuration: every key checked, messages name the key and the fix.
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "rig/calib/run_format.h"
 #include "rig/daemon/config.h"
@@ -120,6 +124,51 @@ TEST(Config, TcpNeedsAReadableToken) {
             std::string::npos);
   EXPECT_NE(error_of("[control]\ntcp = \"127.0.0.1:7700\"\ntoken_file = \"/nonexistent\"\n")
                 .find("cannot be read"),
+            std::string::npos);
+}
+
+// GIVEN [plan] dir and name
+// WHEN read
+// THEN a relative dir is taken from the config file's directory (default
+//      "plans": /etc/rigd/plans), the plan is found by name in it, and a
+//      name that is a path is refused naming [plan] name
+TEST(Config, PlansComeFromThePlanDirectoryByName) {
+  namespace fs = std::filesystem;
+  EXPECT_EQ(parse_config("", "/etc/rigd/rigd.toml").plan_dir, fs::path("/etc/rigd/plans"));
+  EXPECT_EQ(parse_config("[plan]\ndir = \"/srv/plans\"\n", "/etc/rigd/rigd.toml").plan_dir,
+            fs::path("/srv/plans"));
+  const fs::path d = fs::temp_directory_path() / ("rigd-cfg-plans-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  std::ofstream(d / "p.toml") << "[[position]]\n  [[position.rotation]]\n  angle_deg = 90\n";
+  const Config c =
+      parse_config("[plan]\ndir = \"" + d.string() + "\"\nname = \"p\"\n", "rigd.toml");
+  EXPECT_EQ(c.plan.name, "p");
+  const std::string e = error_of("[plan]\ndir = \"" + d.string() + "\"\nname = \"" +
+                                 (d / "p.toml").string() + "\"\n");
+  EXPECT_NE(e.find("[plan] name"), std::string::npos) << e;
+  EXPECT_NE(e.find("not a file name"), std::string::npos) << e;
+  EXPECT_NE(error_of("[plan]\ndir = \"\"\n").find("[plan] dir"), std::string::npos);
+  fs::remove_all(d);
+}
+
+// GIVEN an integer no double holds exactly
+// WHEN read for a number key
+// THEN an InputError naming the key (not a library exception)
+TEST(Config, AnUnrepresentableIntegerNamesTheKey) {
+  const std::string e = error_of("[plan]\ndwell_s = 9007199254740993\n");
+  EXPECT_NE(e.find("[plan] dwell_s"), std::string::npos) << e;
+}
+
+// GIVEN the control keys of the TCP listener
+// WHEN read
+// THEN insecure and idle_timeout_s land; TLS keys without tcp are named
+TEST(Config, ControlListenerKeys) {
+  EXPECT_DOUBLE_EQ(parse_config("", "t.toml").idle_timeout_s, 300.0);
+  EXPECT_FALSE(parse_config("", "t.toml").insecure);
+  EXPECT_DOUBLE_EQ(parse_config("[control]\nidle_timeout_s = 5\n", "t.toml").idle_timeout_s, 5.0);
+  EXPECT_NE(error_of("[control]\ninsecure = true\n").find("[control] insecure"), std::string::npos);
+  EXPECT_NE(error_of("[control]\ninsecure = 1\n").find("must be true or false"), std::string::npos);
+  EXPECT_NE(error_of("[control]\ntls_cert = \"/x.pem\"\n").find("[control] tls_cert"),
             std::string::npos);
 }
 

@@ -374,6 +374,7 @@ TEST(Hil, ResidentMemoryStaysFlatOverALongRun) {
   RigFixture rig("hil-rss");
   rig.time_scale = 500;
   rig.imu_rate_hz = 50;
+  rig.plan_extra = "dir = \"" + rig.dir.string() + "\"\n";  // plans by name from here
   rig.start_emulator();
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
@@ -383,9 +384,7 @@ TEST(Hil, ResidentMemoryStaysFlatOverALongRun) {
          << "  [[position.rotation]]\n  axis = \"outer\"\n  angle_deg = 90\n  repeat = 2\n";
   }
   const json r = rig.request(
-      {{"cmd", "start"},
-       {"options",
-        {{"plan", (rig.dir / "long.toml").string()}, {"align_s", 60}, {"dwell_s", 4000}}}});
+      {{"cmd", "start"}, {"options", {{"plan", "long"}, {"align_s", 60}, {"dwell_s", 4000}}}});
   ASSERT_TRUE(r.value("ok", false)) << r;
   std::vector<long> rss;
   std::vector<double> t_s;

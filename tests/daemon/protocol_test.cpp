@@ -15,8 +15,9 @@ class Protocol : public ::testing::Test {
     rig = std::make_unique<RigFixture>("proto");
     tcp_port = free_port();
     std::ofstream(rig->dir / "token") << "s3cret-token-123\n";
+    fs::permissions(rig->dir / "token", fs::perms::owner_read | fs::perms::owner_write);
     rig->control_extra = "tcp = \"127.0.0.1:" + std::to_string(tcp_port) + "\"\ntoken_file = \"" +
-                         (rig->dir / "token").string() + "\"\n";
+                         (rig->dir / "token").string() + "\"\ninsecure = true\n";
     rig->start_rigd();  // no emulator: the rig stays unreachable
     for (int i = 0; i < 200 && !fs::exists(rig->socket()); ++i) std::this_thread::sleep_for(10ms);
     ASSERT_TRUE(fs::exists(rig->socket())) << rig->rigd->output();
@@ -81,8 +82,13 @@ TEST_F(Protocol, TcpNeedsTheToken) {
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c.read()["auth"], "token");
   EXPECT_EQ(c.request({{"cmd", "status"}})["error"], "unauthorized");
-  EXPECT_EQ(c.request({{"cmd", "status"}, {"token", "wrong-token-000"}})["error"], "unauthorized");
   EXPECT_EQ(c.request({{"cmd", "status"}, {"token", "s3cret-token-123"}})["ok"], true);
+  EXPECT_EQ(c.request({{"cmd", "status"}})["ok"], true);  // the session is authenticated
+  // A wrong token is answered (after the back-off) and the connection closed.
+  auto w = LineClient::tcp(tcp_port);
+  w.read();
+  EXPECT_EQ(w.request({{"cmd", "status"}, {"token", "wrong-token-000"}})["error"], "unauthorized");
+  EXPECT_TRUE(w.read().is_null());
 }
 
 TEST_F(Protocol, RigctlOverTcpWithTheTokenFile) {
@@ -92,6 +98,7 @@ TEST_F(Protocol, RigctlOverTcpWithTheTokenFile) {
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("not ready"), std::string::npos) << out;
   std::ofstream(rig->dir / "bad-token") << "not-the-token\n";
+  fs::permissions(rig->dir / "bad-token", fs::perms::owner_read | fs::perms::owner_write);
   std::tie(rc, out) = run({bin("rigctl"), "--tcp", "127.0.0.1:" + std::to_string(tcp_port),
                            "--token-file", (rig->dir / "bad-token").string(), "status"},
                           rig->dir);

@@ -15,7 +15,7 @@ inline constexpr const char* kDefaultConfigPath = "/etc/rigd/rigd.toml";
 
 /// How the plan is run; SI inside.
 struct PlanConfig {
-  std::string name = "equal-interval";  ///< "equal-interval" or a plan file (TOML) path
+  std::string name = "equal-interval";  ///< "equal-interval" or a plan's name in Config::plan_dir
   double align_s = 300.0;               ///< static alignment after each position move (s)
   double dwell_s = 300.0;               ///< static dwell after each rotation (s)
   double rate_radps = 1.0 * kDeg;       ///< rotation cruise rate (rad/s)
@@ -44,13 +44,20 @@ struct Config {
   double base_azimuth_deg = 0.0;
   // [plan]
   PlanConfig plan;
+  /// Where plan files are ([plan] dir; relative = to the config file's
+  /// directory; default "plans", i.e. /etc/rigd/plans). rigd_main reads
+  /// plans only from here, by name (plan_store.h).
+  std::filesystem::path plan_dir = "plans";
   // [storage]
   std::filesystem::path storage_dir = "/var/lib/rigd/runs";
   // [control]
   std::string unix_socket = "/run/rigd/rigd.sock";
   std::string tcp;  ///< "HOST:PORT"; "" = off
   std::filesystem::path token_file;
-  std::string token;  ///< read from token_file when tcp is on
+  std::string token;                        ///< read from token_file when tcp is on
+  std::filesystem::path tls_cert, tls_key;  ///< PEM; TCP is TLS when set
+  bool insecure = false;                    ///< plain TCP allowed (no TLS)
+  double idle_timeout_s = 300.0;  ///< a session with no request and no line sent is closed
   // [log]
   std::string log_level = "info";
 
