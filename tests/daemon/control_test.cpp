@@ -10,17 +10,12 @@
 
 #include <cstddef>
 
-#include "daemon_test_util.h"
+#include "control_test_util.h"
 
 namespace rig::daemon::test {
 namespace {
 
 constexpr const char* kToken = "s3cret-token-123";
-
-void write_private(const fs::path& p, const std::string& text) {
-  std::ofstream(p) << text;
-  fs::permissions(p, fs::perms::owner_read | fs::perms::owner_write);
-}
 
 size_t count_of(const std::string& hay, const std::string& needle) {
   size_t n = 0;
@@ -38,14 +33,7 @@ class Control : public ::testing::Test {
                          (rig->dir / "token").string() +
                          "\"\ninsecure = true\nidle_timeout_s = 2\n";
     rig->start_rigd();  // no emulator: the rig stays unreachable
-    bool up = false;
-    for (int i = 0; i < 500 && !up; ++i) {
-      auto u = LineClient::unix_socket(rig->socket());
-      auto t = LineClient::tcp(tcp_port);
-      up = u.ok() && t.ok();
-      if (!up) std::this_thread::sleep_for(10ms);
-    }
-    ASSERT_TRUE(up) << rig->rigd->output();
+    ASSERT_TRUE(listeners_up(*rig, tcp_port)) << rig->rigd->output();
   }
   LineClient authed_tcp() {
     auto c = LineClient::tcp(tcp_port);

@@ -3,7 +3,7 @@
 // the daemon keeps serving; start is refused while the rig is unreachable.
 #include <sys/stat.h>
 
-#include "daemon_test_util.h"
+#include "control_test_util.h"
 #include "rig/daemon/version.h"
 
 namespace rig::daemon::test {
@@ -14,22 +14,14 @@ class Protocol : public ::testing::Test {
   void SetUp() override {
     rig = std::make_unique<RigFixture>("proto");
     tcp_port = free_port();
-    std::ofstream(rig->dir / "token") << "s3cret-token-123\n";
-    fs::permissions(rig->dir / "token", fs::perms::owner_read | fs::perms::owner_write);
+    write_private(rig->dir / "token", "s3cret-token-123\n");
     rig->control_extra = "tcp = \"127.0.0.1:" + std::to_string(tcp_port) + "\"\ntoken_file = \"" +
                          (rig->dir / "token").string() + "\"\ninsecure = true\n";
     rig->start_rigd();  // no emulator: the rig stays unreachable
     for (int i = 0; i < 200 && !fs::exists(rig->socket()); ++i) std::this_thread::sleep_for(10ms);
     ASSERT_TRUE(fs::exists(rig->socket())) << rig->rigd->output();
     // Both listeners accept (the socket file appears at bind, before listen).
-    bool up = false;
-    for (int i = 0; i < 500 && !up; ++i) {
-      auto u = LineClient::unix_socket(rig->socket());
-      auto t = LineClient::tcp(tcp_port);
-      up = u.ok() && t.ok();
-      if (!up) std::this_thread::sleep_for(10ms);
-    }
-    ASSERT_TRUE(up) << rig->rigd->output();
+    ASSERT_TRUE(listeners_up(*rig, tcp_port)) << rig->rigd->output();
   }
   std::unique_ptr<RigFixture> rig;
   int tcp_port = 0;
@@ -97,8 +89,7 @@ TEST_F(Protocol, RigctlOverTcpWithTheTokenFile) {
                        rig->dir);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("not ready"), std::string::npos) << out;
-  std::ofstream(rig->dir / "bad-token") << "not-the-token\n";
-  fs::permissions(rig->dir / "bad-token", fs::perms::owner_read | fs::perms::owner_write);
+  write_private(rig->dir / "bad-token", "not-the-token\n");
   std::tie(rc, out) = run({bin("rigctl"), "--tcp", "127.0.0.1:" + std::to_string(tcp_port),
                            "--token-file", (rig->dir / "bad-token").string(), "status"},
                           rig->dir);

@@ -2,7 +2,7 @@
 // test time (openssl CLI) on loopback; rigctl --tls-ca verifies the chain
 // and the host of --tcp; the token is still required; plain TCP only with
 // insecure = true.
-#include "daemon_test_util.h"
+#include "control_test_util.h"
 
 namespace rig::daemon::test {
 namespace {
@@ -32,19 +32,13 @@ class Tls : public ::testing::Test {
     ASSERT_NO_FATAL_FAILURE(make_cert(rig->dir, "server", "IP:127.0.0.1,DNS:rigd.test"));
     ASSERT_NO_FATAL_FAILURE(make_cert(rig->dir, "other", "IP:127.0.0.1"));
     tcp_port = free_port();
-    std::ofstream(rig->dir / "token") << kToken << "\n";
-    make_private(rig->dir / "token");
+    write_private(rig->dir / "token", std::string(kToken) + "\n");
     rig->control_extra = "tcp = \"127.0.0.1:" + std::to_string(tcp_port) + "\"\ntoken_file = \"" +
                          (rig->dir / "token").string() + "\"\ntls_cert = \"" +
                          (rig->dir / "server.pem").string() + "\"\ntls_key = \"" +
                          (rig->dir / "server-key.pem").string() + "\"\n";
     rig->start_rigd();
-    bool up = false;
-    for (int i = 0; i < 500 && !up; ++i) {
-      up = LineClient::tcp(tcp_port).ok();
-      if (!up) std::this_thread::sleep_for(10ms);
-    }
-    ASSERT_TRUE(up) << rig->rigd->output();
+    ASSERT_TRUE(listeners_up(*rig, tcp_port, false)) << rig->rigd->output();
   }
   std::pair<int, std::string> rigctl_tcp(const std::string& host, const std::string& ca,
                                          const std::string& token_file = "token") {
@@ -87,8 +81,7 @@ TEST_F(Tls, RigctlVerifiesTheCertificateAndTheHost) {
 // WHEN rigctl brings a wrong token over TLS, or a client speaks plain TCP
 // THEN the token is refused; the plain client gets nothing in clear
 TEST_F(Tls, TheTokenIsStillRequiredAndNothingIsSentInClear) {
-  std::ofstream(rig->dir / "wrong") << "not-the-token-1\n";
-  make_private(rig->dir / "wrong");
+  write_private(rig->dir / "wrong", "not-the-token-1\n");
   auto [rc, out] = rigctl_tcp("127.0.0.1", "server.pem", "wrong");
   EXPECT_EQ(rc, 1) << out;
   EXPECT_NE(out.find("unauthorized"), std::string::npos) << out;
@@ -111,8 +104,7 @@ std::pair<int, std::string> check(const fs::path& dir, const std::string& contro
 // THEN exit 2 naming the key and the fix; insecure = true or TLS passes
 TEST(TlsConfig, TcpNeedsTlsOrAnExplicitInsecure) {
   const fs::path dir = make_temp_dir("tls-cfg");
-  std::ofstream(dir / "token") << kToken << "\n";
-  make_private(dir / "token");
+  write_private(dir / "token", std::string(kToken) + "\n");
   ASSERT_NO_FATAL_FAILURE(make_cert(dir, "server", "IP:127.0.0.1"));
   auto [rc, out] = check(dir, "");
   EXPECT_EQ(rc, 2) << out;
