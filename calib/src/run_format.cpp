@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -35,6 +36,8 @@ std::optional<int> param_index(std::string_view name) {
 }
 
 namespace {
+
+constexpr double kStepTimeEps = 1e-6;  // s
 
 /// Reads a text file line by line through a fixed buffer (bounded memory).
 class LineReader {
@@ -138,20 +141,46 @@ double json_number(const json& j, const char* key, const std::string& where) {
   return v.get<double>();
 }
 
+std::string fmt_g(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+/// A finite number in [lo, hi]; `why` says where the range comes from.
+double json_number_in(const json& j, const char* key, const std::string& where, double lo,
+                      double hi, const char* unit, const char* why) {
+  const double v = json_number(j, key, where);
+  if (!(v >= lo && v <= hi))
+    throw InputError(where + "." + key + " = " + fmt_g(v) + " is outside [" + fmt_g(lo) + ", " +
+                     fmt_g(hi) + "] " + unit + " (" + why + "); fix run.json");
+  return v;
+}
+
+/// The library's text without its "[json.exception.xxx.nnn] " prefix.
+std::string json_error_text(const json::exception& e) {
+  std::string m = e.what();
+  if (!m.empty() && m.front() == '[') {
+    const auto close = m.find("] ");
+    if (close != std::string::npos) m.erase(0, close + 2);
+  }
+  return m;
+}
+
 /// Parses a JSON file; `missing_hint` completes the message when it cannot be opened.
 json read_json_file(const fs::path& p, const std::string& missing_hint) {
   std::ifstream in(p);
   if (!in) throw InputError(p.string() + ": cannot open" + missing_hint);
   try {
     return json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw InputError(p.string() + ": not valid JSON (" + e.what() + ")");
+  } catch (const json::exception& e) {  // syntax, number overflow (1e400), invalid UTF-8
+    throw InputError(p.string() + ": not valid JSON (" + json_error_text(e) + ")");
   }
 }
 
 }  // namespace
 
-RunInfo read_run_info(const fs::path& p) {
+static RunInfo read_run_info_json(const fs::path& p) {
   const json j = read_json_file(p, "; a rig-run/1 directory must contain run.json");
   const std::string w = p.filename().string();
   if (!j.is_object()) throw InputError(w + ": top level must be a JSON object");
@@ -164,23 +193,28 @@ RunInfo read_run_info(const fs::path& p) {
   for (const char* section : {"site", "turntable", "imu"})
     if (!j.contains(section) || !j[section].is_object())
       throw InputError(w + ": missing object \"" + section + "\"");
+  // Reader ranges (proto/rig-run-format.md "Reader checks"): what a rig on
+  // the Earth's surface can have; anything else is a unit or typing error.
   const json& site = j["site"];
-  const double lat_deg = json_number(site, "latitude_deg", w + ": site");
-  if (lat_deg < -90 || lat_deg > 90)
-    throw InputError(w + ": site.latitude_deg " + std::to_string(lat_deg) +
-                     " is outside [-90, 90]");
+  const double lat_deg =
+      json_number_in(site, "latitude_deg", w + ": site", -90, 90, "deg", "geodetic latitude");
   info.site.latitude_rad = lat_deg * kDeg;
-  info.site.height_m =
-      site.contains("height_m") ? json_number(site, "height_m", w + ": site") : 0.0;
+  info.site.height_m = site.contains("height_m")
+                           ? json_number_in(site, "height_m", w + ": site", -11000, 9000, "m",
+                                            "the Earth's surface spans -10994 m to 8849 m")
+                           : 0.0;
   if (site.contains("gravity_mps2") && !site["gravity_mps2"].is_null()) {
-    info.site.gravity_mps2 = json_number(site, "gravity_mps2", w + ": site");
-    if (info.site.gravity_mps2 <= 0) throw InputError(w + ": site.gravity_mps2 must be > 0");
+    info.site.gravity_mps2 = json_number_in(site, "gravity_mps2", w + ": site", 9.7, 9.9, "m/s^2",
+                                            "gravity on the Earth's surface is 9.76 to 9.84 m/s^2");
     info.gravity_given = true;
   } else {
     info.site.gravity_mps2 = wgs84_normal_gravity(info.site.latitude_rad, info.site.height_m);
   }
   if (site.contains("earth_rate_dph") && !site["earth_rate_dph"].is_null()) {
-    info.site.earth_rate_radps = json_number(site, "earth_rate_dph", w + ": site") * kDegPerHour;
+    info.site.earth_rate_radps =
+        json_number_in(site, "earth_rate_dph", w + ": site", 15.0, 15.1, "deg/h",
+                       "the Earth turns at 15.04107 deg/h; 15.0 is the solar-day rate") *
+        kDegPerHour;
     info.earth_rate_given = true;
   } else {
     info.site.earth_rate_radps = kEarthRateWgs84;
@@ -196,16 +230,26 @@ RunInfo read_run_info(const fs::path& p) {
   else
     throw InputError(w + ": turntable.geometry \"" + geom +
                      "\" unknown; use \"horizontal\" or \"vertical\"");
-  info.base_azimuth_rad =
-      (tt.contains("base_azimuth_deg") ? json_number(tt, "base_azimuth_deg", w + ": turntable")
-                                       : 0.0) *
-      kDeg;
-  info.imu_rate_hz = json_number(j["imu"], "rate_hz", w + ": imu");
-  if (!(info.imu_rate_hz > 0)) throw InputError(w + ": imu.rate_hz must be > 0");
+  info.base_azimuth_rad = (tt.contains("base_azimuth_deg")
+                               ? json_number_in(tt, "base_azimuth_deg", w + ": turntable", -360,
+                                                360, "deg", "an azimuth; give it within one turn")
+                               : 0.0) *
+                          kDeg;
+  info.imu_rate_hz =
+      json_number_in(j["imu"], "rate_hz", w + ": imu", 1, 1e5, "Hz", "the IMU's sample rate");
   return info;
 }
 
-std::vector<ImuSample> read_imu_csv(const fs::path& p, double rate_hz) {
+RunInfo read_run_info(const fs::path& p) {
+  try {
+    return read_run_info_json(p);
+  } catch (const json::exception& e) {  // a type error this reader did not check for
+    throw InputError(p.filename().string() + ": " + json_error_text(e) + "; fix run.json");
+  }
+}
+
+std::vector<ImuSample> read_imu_csv(const fs::path& p, double rate_hz,
+                                    std::vector<size_t>* skipped_before) {
   static const char* const names[] = {"t_s",      "dtheta_x_rad", "dtheta_y_rad", "dtheta_z_rad",
                                       "dv_x_mps", "dv_y_mps",     "dv_z_mps",     ""};
   LineReader r(p);
@@ -217,18 +261,38 @@ std::vector<ImuSample> read_imu_csv(const fs::path& p, double rate_hz) {
   std::string_view line;
   double v[7];
   double t_prev = -INFINITY;
-  (void)rate_hz;
+  const double period_s = 1.0 / rate_hz;
+  const double max_gap_s = kMaxGapPeriods * period_s;
   while (r.next(line)) {
-    if (line.empty() || line == "\r") continue;
+    if (line.empty() || line == "\r") {
+      if (skipped_before) skipped_before->push_back(out.size());
+      continue;
+    }
     parse_row<7>(line, r, names, v);
     if (!(v[0] > t_prev))
       throw InputError(r.where() + ": t_s " + std::to_string(v[0]) +
                        " does not increase (previous row " + std::to_string(t_prev) +
                        "); rows must be in strictly increasing time");
+    if (!out.empty() && v[0] - t_prev > max_gap_s)
+      throw InputError(r.where() + ": t_s " + fmt_g(v[0]) + " is " + fmt_g(v[0] - t_prev) +
+                       " s after the previous row, " + fmt_g((v[0] - t_prev) / period_s) +
+                       " sample periods of run.json's imu.rate_hz " + fmt_g(rate_hz) +
+                       " Hz (at most " + fmt_g(kMaxGapPeriods) +
+                       "): samples were lost or the clock jumped; record the run again");
     t_prev = v[0];
     out.push_back(ImuSample{v[0], Vec3(v[1], v[2], v[3]), Vec3(v[4], v[5], v[6])});
   }
   if (out.empty()) throw InputError(p.filename().string() + ": no samples after the header");
+  if (out.size() > 1) {
+    const double measured_hz =
+        static_cast<double>(out.size() - 1) / (out.back().t_s - out.front().t_s);
+    if (std::abs(measured_hz / rate_hz - 1.0) > kMaxRateDeviation)
+      throw InputError(
+          p.filename().string() + ":2-" + std::to_string(r.line_no()) + ": the samples come at " +
+          fmt_g(measured_hz) + " Hz, " + fmt_g(100.0 * (measured_hz / rate_hz - 1.0)) +
+          " % off run.json's imu.rate_hz " + fmt_g(rate_hz) + " Hz (at most " +
+          fmt_g(100.0 * kMaxRateDeviation) + " %); fix imu.rate_hz or the time stamps");
+  }
   return out;
 }
 
@@ -284,6 +348,19 @@ std::vector<StepWindow> read_steps_csv(const fs::path& p) {
       throw InputError(r.where() +
                        ": times must satisfy align_start_s < rotate_start_s <= "
                        "rotate_end_s < dwell_end_s");
+    if (!out.empty()) {
+      // Steps follow each other: a step may align on the previous dwell,
+      // but its windows never reach back into the previous rotation, and
+      // it rotates only after the previous dwell.
+      const StepWindow& prev = out.back();
+      if (w.align_start_s < prev.rotate_end_s - kStepTimeEps ||
+          w.rotate_start_s < prev.dwell_end_s - kStepTimeEps)
+        throw InputError(r.where() + ": step " + std::to_string(w.step) + " overlaps step " +
+                         std::to_string(prev.step) +
+                         ": align_start_s must be >= its rotate_end_s " + fmt_g(prev.rotate_end_s) +
+                         " and rotate_start_s >= its dwell_end_s " + fmt_g(prev.dwell_end_s) +
+                         "; steps.csv must list the steps in order");
+    }
     out.push_back(w);
   }
   if (out.empty()) throw InputError(p.filename().string() + ": no steps after the header");
@@ -298,7 +375,7 @@ Run read_run(const fs::path& dir) {
   run.info = read_run_info(dir / "run.json");
   run.steps = read_steps_csv(dir / "steps.csv");
   run.table = read_table_csv(dir / "table.csv");
-  run.imu = read_imu_csv(dir / "imu.csv", run.info.imu_rate_hz);
+  run.imu = read_imu_csv(dir / "imu.csv", run.info.imu_rate_hz, &run.imu_skipped_lines);
   const double t0 = run.imu.front().t_s - 1.0 / run.info.imu_rate_hz;
   const double t1 = run.imu.back().t_s;
   for (const auto& s : run.steps) {
@@ -309,6 +386,20 @@ Run read_run(const fs::path& dir) {
                        std::to_string(t1) +
                        "] s; the recording is incomplete or steps.csv is wrong");
   }
+  // A recording ends with its last dwell; an aborted one up to a position
+  // move and a step later. More data after the last step than twice the
+  // longest step means steps.csv lost rows (the solve would use part of
+  // the run and say nothing).
+  double longest_step_s = 0;
+  for (const auto& s : run.steps)
+    longest_step_s = std::max(longest_step_s, s.dwell_end_s - s.align_start_s);
+  const double trailing_s = t1 - run.steps.back().dwell_end_s;
+  if (trailing_s > 2.0 * longest_step_s)
+    throw InputError("steps.csv: " + std::to_string(run.steps.size()) + " steps end at " +
+                     fmt_g(run.steps.back().dwell_end_s) + " s, but imu.csv goes on to " +
+                     fmt_g(t1) + " s (" + fmt_g(trailing_s) +
+                     " s unused, more than twice the longest step): steps.csv is incomplete; "
+                     "restore its missing rows");
   return run;
 }
 
@@ -437,13 +528,26 @@ void RunWriter::close() {
 
 // ---------------------------------------------------------------- calibration
 
-Calibration read_calibration(const fs::path& p) {
+namespace {
+Calibration read_calibration_json(const fs::path& p) {
   const json j = read_json_file(p, " the calibration file");
   const std::string w = p.filename().string();
   if (!j.is_object() || !j.contains("format") || j["format"] != "rig-calibration/1")
     throw InputError(w + ": \"format\" must be \"rig-calibration/1\"");
   Calibration c;
-  c.method = j.value("method", "");
+  if (j.contains("method")) {
+    if (!j["method"].is_string())
+      throw InputError(w + ": \"method\" must be a string such as \"systematic\"");
+    c.method = j["method"].get<std::string>();
+  }
+  if (j.contains("forced")) {
+    if (!j["forced"].is_boolean()) throw InputError(w + ": \"forced\" must be true or false");
+    c.forced = j["forced"].get<bool>();
+  }
+  if (j.contains("reason")) {
+    if (!j["reason"].is_string()) throw InputError(w + ": \"reason\" must be a string");
+    c.reason = j["reason"].get<std::string>();
+  }
   if (!j.contains("parameters") || !j["parameters"].is_object())
     throw InputError(w + ": missing object \"parameters\" with the 21 errors");
   for (int i = 0; i < kNumParams; ++i) {
@@ -459,6 +563,16 @@ Calibration read_calibration(const fs::path& p) {
   }
   return c;
 }
+}  // namespace
+
+Calibration read_calibration(const fs::path& p) {
+  try {
+    return read_calibration_json(p);
+  } catch (const json::exception& e) {  // a type error this reader did not check for
+    throw InputError(p.filename().string() + ": " + json_error_text(e) +
+                     "; fix the calibration file");
+  }
+}
 
 namespace {
 json calibration_json(const Calibration& c, const std::string& extra) {
@@ -470,6 +584,10 @@ json calibration_json(const Calibration& c, const std::string& extra) {
   }
   j["parameters"] = params;
   j["sigma"] = sigma;
+  if (c.forced) {
+    j["forced"] = true;
+    j["reason"] = c.reason;
+  }
   if (!extra.empty()) {
     json e = json::parse(extra);
     for (auto it = e.begin(); it != e.end(); ++it)

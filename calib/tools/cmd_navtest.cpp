@@ -103,6 +103,9 @@ int cmd_navtest(const NavtestArgs& a) {
   std::set<std::string> names{"none", "truth"};
   for (const auto& f : a.calibrations) {
     const Calibration c = read_calibration(f);
+    if (c.forced)
+      std::fprintf(stderr, "rigcal: warning: %s was written with --force (%s)\n", f.c_str(),
+                   c.reason.c_str());
     const std::string stem = std::filesystem::path(f).stem().string();
     if (!names.insert(stem).second)
       throw InputError(f + ": case name \"" + stem +

@@ -1,4 +1,7 @@
-// rigcal solve RUN_DIR [-o calibration.json] [--method systematic|separated]
+// rigcal solve RUN_DIR [-o calibration.json] [--method systematic|separated] [--force]
+// Exit 3 (no calibration written) when the run has outlier samples or the
+// systematic solve did not converge or its noise-model factor is too high;
+// --force writes it anyway with "forced": true and the reason.
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -8,6 +11,7 @@
 #include "commands.h"
 #include "rig/calib/report.h"
 #include "rig/calib/run_format.h"
+#include "rig/calib/run_quality.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
 
@@ -27,19 +31,50 @@ struct SolveArgs {
   int iterations = 8;
   int threads = 0;
   bool quiet = false;
+  bool force = false;
 };
 
+/// At most this many outliers are printed and kept in calibration.json.
+constexpr size_t kOutliersListed = 20;
+
 int cmd_solve(const SolveArgs& a) {
+  std::optional<rig::ParamVec> truth;
+  if (!a.truth.empty()) truth = rig::read_calibration(a.truth).parameters.k;
   const auto t0 = Clock::now();
   rig::Run run = rig::read_run(a.run_dir);
   const double t_parse = seconds_since(t0);
   if (!a.quiet)
     std::fprintf(stderr, "rigcal: read %zu IMU samples, %zu steps in %.2f s\n", run.imu.size(),
                  run.steps.size(), t_parse);
+  std::vector<std::string> problems;
+  nlohmann::json extra = nlohmann::json::object();
+  const std::vector<rig::ImuOutlier> outliers = rig::find_imu_outliers(run);
+  if (!outliers.empty()) {
+    nlohmann::json listed = nlohmann::json::array();
+    for (size_t i = 0; i < outliers.size() && i < kOutliersListed; ++i) {
+      const std::string d = rig::describe_outlier(run, outliers[i]);
+      std::fprintf(stderr, "rigcal: outlier: %s\n", d.c_str());
+      listed.push_back(d);
+    }
+    if (outliers.size() > kOutliersListed)
+      std::fprintf(stderr, "rigcal: ... and %zu more outliers\n",
+                   outliers.size() - kOutliersListed);
+    const std::string what = std::to_string(outliers.size()) + " outlier IMU sample(s)";
+    if (!a.force) {
+      std::fprintf(stderr,
+                   "rigcal: error: %s in %s; no calibration solved or written. Record the run "
+                   "again, or give --force to solve with them replaced by their neighbours' "
+                   "mean\n",
+                   what.c_str(), a.run_dir.c_str());
+      return rig::kExitRejected;
+    }
+    rig::replace_imu_outliers(run, outliers);
+    problems.push_back(what + ", replaced by their neighbours' mean");
+    extra["outliers"] = listed;
+  }
   rig::Calibration cal;
   cal.method = a.method;
   cal.has_sigma = true;
-  nlohmann::json extra;
   if (a.method == "systematic") {
     rig::SolveOptions opt;
     opt.max_iterations = a.iterations;
@@ -53,7 +88,8 @@ int cmd_solve(const SolveArgs& a) {
     const double t_solve = seconds_since(t1);
     cal.parameters = r.estimate;
     cal.sigma = r.sigma;
-    extra = nlohmann::json::parse(rig::systematic_summary_json(r));
+    extra.update(nlohmann::json::parse(rig::systematic_summary_json(r)));
+    for (const auto& p : rig::solve_problems(r)) problems.push_back(p);
     if (!a.quiet)
       std::fprintf(stderr,
                    "rigcal: %s after %d iteration(s), solve %.2f s; Y2 residual %.3g m/s^2, "
@@ -69,12 +105,26 @@ int cmd_solve(const SolveArgs& a) {
     extra["accel_residual_mps2"] = r.accel_residual_mps2;
     extra["gyro_residual_rad"] = r.gyro_residual_rad;
   }
-  std::optional<rig::ParamVec> truth;
-  if (!a.truth.empty()) truth = rig::read_calibration(a.truth).parameters.k;
   std::fputs(rig::parameter_table(cal.parameters.k, cal.sigma, truth).c_str(), stdout);
+  std::string reason;
+  for (const auto& p : problems) reason += (reason.empty() ? "" : "; ") + p;
+  if (!problems.empty() && !a.force) {
+    std::fprintf(stderr,
+                 "rigcal: error: the calibration is not fit to use (%s); none written. Give "
+                 "--force to write it anyway, marked \"forced\"\n",
+                 reason.c_str());
+    return rig::kExitRejected;
+  }
+  if (!problems.empty()) {
+    cal.forced = true;
+    cal.reason = reason;
+    std::fprintf(stderr, "rigcal: warning: --force: %s\n", reason.c_str());
+  }
   if (!a.output.empty()) {
     rig::write_calibration(a.output, cal, extra.dump());
-    if (!a.quiet) std::fprintf(stderr, "rigcal: wrote %s\n", a.output.c_str());
+    if (!a.quiet)
+      std::fprintf(stderr, "rigcal: wrote %s%s\n", a.output.c_str(),
+                   cal.forced ? " (marked \"forced\")" : "");
   }
   return rig::kExitOk;
 }
@@ -93,6 +143,9 @@ Command add_solve_command(CLI::App& app) {
   solve->add_option("--truth", a->truth, "rig-calibration/1 truth to compare against");
   solve->add_option("--threads", a->threads, "worker threads (0: one per core)");
   solve->add_flag("-q,--quiet", a->quiet, "no progress on stderr");
+  solve->add_flag("--force", a->force,
+                  "write the calibration even when a quality check fails (outliers, not "
+                  "converged, noise-model factor too high), marked \"forced\"");
   return [solve, a]() -> int { return *solve ? cmd_solve(*a) : -1; };
 }
 

@@ -86,6 +86,11 @@ TEST(RunFormat, WrappedTableAnglesAreUnwrapped) {
   }
 }
 
+// A run.json with the site keys and rate given.
+#define RUN_JSON(site, rate)                                                             \
+  R"({"format":"rig-run/1","site":{)" site R"(},"turntable":{"geometry":"horizontal"},)" \
+  R"("imu":{"rate_hz":)" rate "}}"
+
 struct BadInput {
   const char* name;
   const char* file;
@@ -129,7 +134,40 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{
             "geometry", "run.json", 0,
             R"({"format":"rig-run/1","site":{"latitude_deg":1},"turntable":{"geometry":"diagonal"},"imu":{"rate_hz":50}})",
-            "turntable.geometry \"diagonal\" unknown"}),
+            "turntable.geometry \"diagonal\" unknown"},
+        // Non-physical site values, named with the key and the range.
+        BadInput{"gravity", "run.json", 0,
+                 RUN_JSON(R"("latitude_deg":45,"gravity_mps2":1e300)", "50"),
+                 "site.gravity_mps2 = 1e+300 is outside [9.7, 9.9] m/s^2"},
+        BadInput{"gravity_zero", "run.json", 0,
+                 RUN_JSON(R"("latitude_deg":45,"gravity_mps2":0.98)", "50"),
+                 "site.gravity_mps2 = 0.98 is outside"},
+        BadInput{"latitude", "run.json", 0, RUN_JSON(R"("latitude_deg":95)", "50"),
+                 "site.latitude_deg = 95 is outside [-90, 90] deg"},
+        BadInput{"latitude_overflow", "run.json", 0, RUN_JSON(R"("latitude_deg":1e400)", "50"),
+                 "run.json: not valid JSON (number overflow parsing '1e400')"},
+        BadInput{"latitude_string", "run.json", 0, RUN_JSON(R"("latitude_deg":"45N")", "50"),
+                 "site: \"latitude_deg\" must be a finite number"},
+        BadInput{"height", "run.json", 0, RUN_JSON(R"("latitude_deg":45,"height_m":1e6)", "50"),
+                 "site.height_m = 1000000 is outside [-11000, 9000] m"},
+        BadInput{"earth_rate", "run.json", 0,
+                 RUN_JSON(R"("latitude_deg":45,"earth_rate_dph":1504.107)", "50"),
+                 "site.earth_rate_dph = 1504.107 is outside [15, 15.1] deg/h"},
+        BadInput{"rate_zero", "run.json", 0, RUN_JSON(R"("latitude_deg":45)", "0"),
+                 "imu.rate_hz = 0 is outside [1, 100000] Hz"},
+        BadInput{"rate_negative", "run.json", 0, RUN_JSON(R"("latitude_deg":45)", "-50"),
+                 "imu.rate_hz = -50 is outside"},
+        // imu.csv timing against rate_hz (50 Hz: rows 0.02 s apart).
+        BadInput{"gap", "imu.csv", 30, "0.6,0,0,0,0,0,0.196",
+                 "imu.csv:30: t_s 0.6 is 0.04 s after"},
+        BadInput{"jump", "imu.csv", 40, "1.28,0,0,0,0,0,0.196",
+                 "imu.csv:40: t_s 1.28 is 0.52 s after the previous row, 26 sample periods"},
+        BadInput{"rate", "run.json", 0, RUN_JSON(R"("latitude_deg":45)", "49"), "imu.csv:2-"},
+        // steps.csv windows
+        BadInput{"steps_overlap", "steps.csv", 0,
+                 "step,align_start_s,rotate_start_s,rotate_end_s,dwell_end_s\n"
+                 "1,0,10,100,110\n2,50,105,106,109\n",
+                 "steps.csv:3: step 2 overlaps step 1"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 TEST(RunFormat, MissingFileIsNamed) {

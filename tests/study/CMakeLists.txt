@@ -12,3 +12,9 @@ add_executable(study_slow_tests montecarlo_slow_test.cpp)
 target_link_libraries(study_slow_tests PRIVATE rig_calib rig_sim GTest::gtest GTest::gtest_main)
 target_compile_definitions(study_slow_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 gtest_discover_tests(study_slow_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1800 LABELS slow)
+
+# The quality gate of rigcal solve against honest emulated runs with bias
+# instability (minutes: 80 paper runs), labelled `slow`.
+add_executable(quality_slow_tests quality_slow_test.cpp)
+target_link_libraries(quality_slow_tests PRIVATE rig_calib rig_sim GTest::gtest GTest::gtest_main)
+gtest_discover_tests(quality_slow_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1800 LABELS slow)

@@ -12,8 +12,9 @@
 namespace rig {
 
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailure = 1;  ///< the work failed (not the input)
-inline constexpr int kExitUsage = 2;    ///< usage or input error
+inline constexpr int kExitFailure = 1;   ///< the work failed (not the input)
+inline constexpr int kExitUsage = 2;     ///< usage or input error
+inline constexpr int kExitRejected = 3;  ///< the result failed a quality check (not written)
 
 /// Parses argv and runs `body`; maps errors to exit codes.
 inline int run_tool(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {

@@ -66,13 +66,32 @@ struct Run {
   std::vector<ImuSample> imu;
   std::vector<TableSample> table;
   std::vector<StepWindow> steps;
+  /// One entry per blank line of imu.csv: the index of the sample after it.
+  std::vector<size_t> imu_skipped_lines;
+
+  /// imu.csv line number of sample `index` (the header is line 1).
+  size_t imu_line(size_t index) const {
+    size_t skipped = 0;
+    while (skipped < imu_skipped_lines.size() && imu_skipped_lines[skipped] <= index) ++skipped;
+    return index + 2 + skipped;
+  }
 };
+
+/// imu.csv time checks against run.json's imu.rate_hz: a row more than
+/// this many nominal periods after the previous one is a gap ...
+inline constexpr double kMaxGapPeriods = 1.5;
+/// ... and the mean rate over the file may differ from rate_hz by this much.
+inline constexpr double kMaxRateDeviation = 0.01;
 
 /// Reads and validates a run directory. Throws InputError naming
 /// file:line and the fix. Table angles come back unwrapped (continuous).
 Run read_run(const std::filesystem::path& dir);
 RunInfo read_run_info(const std::filesystem::path& run_json);
-std::vector<ImuSample> read_imu_csv(const std::filesystem::path& file, double rate_hz);
+/// Throws InputError for a gap longer than kMaxGapPeriods sample periods or
+/// a mean rate off rate_hz by more than kMaxRateDeviation. Blank lines are
+/// skipped and, when `skipped_before` is given, recorded there (Run::imu_line).
+std::vector<ImuSample> read_imu_csv(const std::filesystem::path& file, double rate_hz,
+                                    std::vector<size_t>* skipped_before = nullptr);
 std::vector<TableSample> read_table_csv(const std::filesystem::path& file);
 std::vector<StepWindow> read_steps_csv(const std::filesystem::path& file);
 
@@ -115,6 +134,10 @@ struct Calibration {
   ImuErrors parameters;               ///< SI
   ParamVec sigma = ParamVec::Zero();  ///< predicted 1-sigma, SI
   bool has_sigma = false;
+  /// Written although a quality check failed (`rigcal solve --force`);
+  /// `reason` says which. Users of a forced calibration should say so.
+  bool forced = false;
+  std::string reason;
 };
 
 /// Reads a rig-calibration/1 file; throws InputError naming a missing or

@@ -40,15 +40,29 @@ class TomlSection {
     throw InputError(where(key) + " " + what);
   }
 
+  /// An integer or floating-point value as a double. (toml++'s value<double>()
+  /// is empty for an integer a double cannot hold exactly, e.g.
+  /// 9007199254740993; such a value is taken rounded, and range checks
+  /// judge it.)
   std::optional<double> number(const std::string& key) {
     seen_.insert(key);
     const toml::node* n = t_.get(key);
     if (!n) return std::nullopt;
-    if (auto v = n->value<double>(); v && (n->is_floating_point() || n->is_integer())) {
-      if (!std::isfinite(*v)) fail(key, "must be a finite number");
-      return *v;
+    if (const auto* i = n->as_integer()) return static_cast<double>(i->get());
+    if (const auto* f = n->as_floating_point()) {
+      if (!std::isfinite(f->get())) fail(key, "must be a finite number, not " + fmt(f->get()));
+      return f->get();
     }
     fail(key, std::string("must be a number, not a ") + type_name(*n));
+  }
+  /// A number in [lo, hi] (`unit` for the message).
+  std::optional<double> number_in(const std::string& key, double lo, double hi,
+                                  const std::string& unit = "") {
+    auto v = number(key);
+    if (v && !(*v >= lo && *v <= hi))
+      fail(key, "= " + fmt(*v) + " is out of range; use a value in [" + fmt(lo) + ", " + fmt(hi) +
+                    "]" + (unit.empty() ? "" : " " + unit));
+    return v;
   }
   /// A number that must be >= 0 (or > 0 when strictly).
   std::optional<double> non_negative(const std::string& key, bool strictly = false) {

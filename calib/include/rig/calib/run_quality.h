@@ -1,0 +1,61 @@
+// Is a run, and the calibration solved from it, fit to use? Outlier IMU
+// samples (calib/README.md "Quality checks") and the solver's gate: not
+// converged, outliers, or a noise-model factor above kMaxNoiseModelFactor.
+// `rigcal solve` refuses such a result (exit 3) unless forced; rigd should
+// apply the same checks.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rig/calib/run_format.h"
+
+namespace rig {
+
+struct SystematicResult;
+
+struct OutlierOptions {
+  /// Static windows: a sample is an outlier when one channel's rate
+  /// (increment / interval) is more than this many robust sigma
+  /// (1.4826 * MAD about the window's median) from the median.
+  double robust_k = 8.0;
+  /// Every sample: |dtheta| / dt may exceed twice the fastest turn of the
+  /// table (table.csv) plus the Earth rate by at most this (rad/s) ...
+  double rate_margin_radps = 10.0 * kDeg;
+  /// ... and |dv| / dt must lie in [low, high] * g (plus the centripetal
+  /// acceleration of a 1 m lever arm at the rate limit).
+  double specific_force_low_g = 0.5, specific_force_high_g = 1.5;
+};
+
+struct ImuOutlier {
+  size_t index = 0;  ///< into Run::imu
+  std::string what;  ///< the channel, its value and the limit it breaks
+};
+
+/// Samples no resting or turning IMU on the table can have measured, in
+/// index order. A run with outliers is not calibrated without --force.
+std::vector<ImuOutlier> find_imu_outliers(const Run& run, const OutlierOptions& opt = {});
+
+/// "imu.csv:LINE: what".
+std::string describe_outlier(const Run& run, const ImuOutlier& o);
+
+/// Replaces each outlier's increments by its nearest good neighbours' mean
+/// rate times its interval (what `--force` solves with).
+void replace_imu_outliers(Run& run, const std::vector<ImuOutlier>& outliers);
+
+/// Above this noise-model factor the systematic result is refused: the
+/// white-noise model does not explain the Y2 residuals (a disturbed run,
+/// outliers the detector missed, wrong site values). From 400 emulated
+/// paper runs with bias instability (calib/README.md "Quality checks").
+inline constexpr double kMaxNoiseModelFactor = 3.0;
+
+/// A Y2 residual (RMS per degree of freedom) below this is an exact fit
+/// (noise-free emulated data, 1e-3 ug): the noise-model factor is not checked.
+inline constexpr double kExactFitResidual_mps2 = 1e-8;
+
+/// Why the systematic result must not be used as it is (not converged,
+/// noise-model factor too high); empty when it may. Outliers are the
+/// caller's to add (find_imu_outliers runs before the solve).
+std::vector<std::string> solve_problems(const SystematicResult& r);
+
+}  // namespace rig

@@ -1,0 +1,260 @@
+// Outlier samples, cut-short step lists and the quality gate of
+// `rigcal solve` (calib/run_quality.h): a wrong or useless result never
+// leaves with exit code 0.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "rig/calib/run_quality.h"
+#include "rig/calib/systematic_solver.h"
+#include "synthetic_run.h"
+#include "test_util.h"
+
+using namespace rig;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The paper plan on the synthetic generator: 50 Hz, 20 s windows, the
+/// paper's errors and a noise well above rounding.
+rig::Run noisy_paper_run(unsigned seed = 3) {
+  test::SyntheticConfig cfg;
+  cfg.align_s = cfg.dwell_s = 20;
+  cfg.errors = test::paper_errors();
+  cfg.accel_noise_1s = 10 * kMicroG;
+  cfg.gyro_noise_1s = 0.01 * kDegPerHour;
+  cfg.seed = seed;
+  return test::make_synthetic_run(cfg, test::paper_plan_positions());
+}
+
+fs::path write_run(const rig::Run& run, const std::string& name) {
+  const fs::path dir = test::temp_dir(name);
+  RunWriter w(dir, run.info);
+  for (const auto& s : run.imu) w.append_imu(s);
+  for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
+  for (const auto& s : run.steps) w.append_step(s);
+  w.close();
+  return dir;
+}
+
+/// Index of the sample in the middle of step k's dwell.
+size_t mid_dwell_index(const rig::Run& run, int k) {
+  const StepWindow& w = run.steps[k];
+  const double t = 0.5 * (w.rotate_end_s + w.dwell_end_s);
+  size_t i = 0;
+  while (run.imu[i].t_s < t) ++i;
+  return i;
+}
+
+std::string rigcal(const std::string& args, int& exit_code) {
+  const auto r = test::run_command(std::string(RIG_BIN_DIR) + "/rigcal " + args);
+  exit_code = r.exit_code;
+  return r.output;
+}
+
+}  // namespace
+
+TEST(Outliers, HonestNoisyRunHasNone) {
+  const rig::Run run = noisy_paper_run();
+  const auto o = find_imu_outliers(run);
+  EXPECT_TRUE(o.empty()) << describe_outlier(run, o.front());
+}
+
+TEST(Outliers, ImpossibleAndRobustOutliersAreListedByLine) {
+  // GIVEN one impossible dv_z, one dtheta of 1e300 and a small accelerometer
+  //       spike (50 noise sigma, 5 ug over 1 s) in dwells
+  rig::Run run = noisy_paper_run();
+  const size_t a = mid_dwell_index(run, 2), b = mid_dwell_index(run, 7),
+               c = mid_dwell_index(run, 11);
+  const Vec3 dv_c = run.imu[c].dv_b;
+  run.imu[a].dv_b.z() = 1e5;
+  run.imu[b].dtheta_b.x() = 1e300;
+  run.imu[c].dv_b.x() += 50 * 10 * kMicroG * std::sqrt(0.02);
+  // WHEN the detector runs
+  const auto o = find_imu_outliers(run);
+  // THEN exactly those three are named with their imu.csv line (header = 1)
+  ASSERT_EQ(o.size(), 3u);
+  EXPECT_EQ(o[0].index, a);
+  EXPECT_EQ(o[1].index, b);
+  EXPECT_EQ(o[2].index, c);
+  EXPECT_NE(describe_outlier(run, o[0]).find("imu.csv:" + std::to_string(a + 2) + ": dv_z_mps"),
+            std::string::npos)
+      << describe_outlier(run, o[0]);
+  EXPECT_NE(describe_outlier(run, o[1]).find("imu.csv:" + std::to_string(b + 2) + ": dtheta_x"),
+            std::string::npos)
+      << describe_outlier(run, o[1]);
+  EXPECT_NE(describe_outlier(run, o[2]).find("robust sigma"), std::string::npos)
+      << describe_outlier(run, o[2]);
+  // AND replacing them by the neighbours' mean restores the sample to the noise level
+  replace_imu_outliers(run, o);
+  EXPECT_LT((run.imu[c].dv_b - dv_c).norm(), 5 * 10 * kMicroG * std::sqrt(0.02));
+  EXPECT_TRUE(find_imu_outliers(run).empty());
+}
+
+TEST(Outliers, BlankLinesKeepLineNumbersTrue) {
+  rig::Run run = noisy_paper_run();
+  const size_t a = mid_dwell_index(run, 1);
+  run.imu[a].dv_b.y() = -3e3;
+  const fs::path dir = write_run(run, "outlier-blank");
+  // A blank line before line 10: the reader skips it; later samples move down one line.
+  std::string text = test::read_text(dir / "imu.csv");
+  size_t pos = 0;
+  for (int i = 0; i < 9; ++i) pos = text.find('\n', pos) + 1;
+  text.insert(pos, "\n");
+  test::write_text(dir / "imu.csv", text);
+  const rig::Run back = read_run(dir);
+  const auto o = find_imu_outliers(back);
+  ASSERT_EQ(o.size(), 1u);
+  EXPECT_NE(describe_outlier(back, o[0]).find("imu.csv:" + std::to_string(a + 3) + ":"),
+            std::string::npos)
+      << describe_outlier(back, o[0]);
+}
+
+TEST(RunFormat, StepsCutShortAreRefused) {
+  // GIVEN a 16-step run whose steps.csv lost its last 8 rows
+  const fs::path dir = write_run(noisy_paper_run(), "steps-cut");
+  std::string steps = test::read_text(dir / "steps.csv");
+  size_t pos = 0;
+  for (int i = 0; i < 9; ++i) pos = steps.find('\n', pos) + 1;  // header + 8 rows
+  test::write_text(dir / "steps.csv", steps.substr(0, pos));
+  // THEN the reader says steps.csv is incomplete
+  try {
+    read_run(dir);
+    FAIL() << "read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("steps.csv: 8 steps end at"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(RunFormat, CalibrationWithWrongTypesIsAnInputError) {
+  const fs::path dir = test::temp_dir("caltypes");
+  Calibration c;
+  c.method = "systematic";
+  write_calibration(dir / "c.json", c);
+  std::string text = test::read_text(dir / "c.json");
+  text.replace(text.find("\"systematic\""), 12, "5");
+  test::write_text(dir / "c.json", text);
+  try {
+    read_calibration(dir / "c.json");
+    FAIL() << "read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("c.json: \"method\" must be a string"), std::string::npos)
+        << e.what();
+  }
+  test::write_text(dir / "d.json", R"({"format":"rig-calibration/1","parameters":{"dKax":1e400}})");
+  try {
+    read_calibration(dir / "d.json");
+    FAIL() << "read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not valid JSON (number overflow"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(RunFormat, ForcedCalibrationRoundTrips) {
+  const fs::path dir = test::temp_dir("calforced");
+  Calibration c;
+  c.method = "systematic";
+  c.forced = true;
+  c.reason = "not converged";
+  write_calibration(dir / "c.json", c);
+  const Calibration back = read_calibration(dir / "c.json");
+  EXPECT_TRUE(back.forced);
+  EXPECT_EQ(back.reason, "not converged");
+  EXPECT_FALSE(read_calibration(dir / "c.json").reason.empty());
+}
+
+// The CLI: exit 0 only for a result fit to use.
+TEST(RigcalSolve, HonestRunConvergesExitsZeroAndWrites) {
+  const fs::path dir = write_run(noisy_paper_run(), "solve-honest");
+  int rc = -1;
+  const std::string out =
+      rigcal("solve -q " + dir.string() + " -o " + (dir / "c.json").string(), rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_FALSE(read_calibration(dir / "c.json").forced);
+}
+
+TEST(RigcalSolve, OutliersExitThreeWithLinesAndWriteNothingUnlessForced) {
+  // GIVEN a run with dv_z = 1e5 in one row and dtheta_x = 1e300 in another
+  rig::Run run = noisy_paper_run();
+  const size_t a = mid_dwell_index(run, 4), b = mid_dwell_index(run, 9);
+  run.imu[a].dv_b.z() = 1e5;
+  run.imu[b].dtheta_b.x() = 1e300;
+  const fs::path dir = write_run(run, "solve-outliers");
+  const fs::path cal = dir / "c.json";
+  // WHEN solved THEN exit 3, both lines named, nothing written
+  int rc = -1;
+  std::string out = rigcal("solve -q " + dir.string() + " -o " + cal.string(), rc);
+  EXPECT_EQ(rc, 3) << out;
+  EXPECT_NE(out.find("imu.csv:" + std::to_string(a + 2) + ": dv_z_mps"), std::string::npos) << out;
+  EXPECT_NE(out.find("imu.csv:" + std::to_string(b + 2) + ": dtheta_x_rad"), std::string::npos)
+      << out;
+  EXPECT_EQ(out.find("parallel to gravity"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(cal));
+  // WHEN forced THEN written, marked forced with the reason and the outliers
+  out = rigcal("solve -q --force " + dir.string() + " -o " + cal.string(), rc);
+  EXPECT_EQ(rc, 0) << out;
+  const Calibration c = read_calibration(cal);
+  EXPECT_TRUE(c.forced);
+  EXPECT_NE(c.reason.find("2 outlier IMU sample(s)"), std::string::npos) << c.reason;
+  const auto j = nlohmann::json::parse(test::read_text(cal));
+  ASSERT_EQ(j["outliers"].size(), 2u) << j["outliers"];
+  // The replaced samples leave the result as good as the clean run's.
+  const SystematicResult clean = solve_systematic(noisy_paper_run());
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_NEAR(c.parameters.k[i], clean.estimate.k[i], 0.1 * clean.sigma[i]) << kParamNames[i];
+}
+
+TEST(RigcalSolve, NotConvergedExitsThree) {
+  const fs::path dir = write_run(noisy_paper_run(), "solve-iter");
+  int rc = -1;
+  const std::string out =
+      rigcal("solve -q --iterations 1 " + dir.string() + " -o " + (dir / "c.json").string(), rc);
+  EXPECT_EQ(rc, 3) << out;
+  EXPECT_NE(out.find("not converged after 1 iteration"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "c.json"));
+}
+
+TEST(RigcalSolve, NoiseModelFactorAboveThresholdExitsThree) {
+  // GIVEN a run whose dwells carry accelerometer offsets that change from
+  //       step to step by 20 noise sigma of Y2 (a disturbed rig): no outlier
+  //       sample, but Y2 scatter the white-noise model cannot explain
+  rig::Run run = noisy_paper_run();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (const StepWindow& w : run.steps) {
+    const Vec3 offset_mps2 = 200 * kMicroG * Vec3(nd(rng), nd(rng), nd(rng));
+    for (auto& s : run.imu)
+      if (s.t_s > w.rotate_end_s + 0.5 * (w.dwell_end_s - w.rotate_end_s) && s.t_s <= w.dwell_end_s)
+        s.dv_b += offset_mps2 * 0.02;
+  }
+  ASSERT_TRUE(find_imu_outliers(run).empty());
+  const SystematicResult r = solve_systematic(run);
+  EXPECT_GT(r.noise_model_factor, kMaxNoiseModelFactor);
+  const fs::path dir = write_run(run, "solve-factor");
+  int rc = -1;
+  const std::string out =
+      rigcal("solve -q " + dir.string() + " -o " + (dir / "c.json").string(), rc);
+  EXPECT_EQ(rc, 3) << out;
+  EXPECT_NE(out.find("noise-model factor"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "c.json"));
+}
+
+TEST(RigcalSolve, NonPhysicalSiteAndBadTruthFileExitTwo) {
+  const fs::path dir = write_run(noisy_paper_run(), "solve-site");
+  fs::copy_file(dir / "run.json", dir / "run.json.good");
+  std::string j = test::read_text(dir / "run.json");
+  const auto g = j.find("\"gravity_mps2\"");
+  j.replace(g, j.find(',', g) - g, "\"gravity_mps2\": 1e300");
+  test::write_text(dir / "run.json", j);
+  int rc = -1;
+  std::string out = rigcal("solve -q " + dir.string(), rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("site.gravity_mps2 = 1e+300"), std::string::npos) << out;
+  fs::rename(dir / "run.json.good", dir / "run.json");
+  test::write_text(dir / "truth.json", R"({"format":"rig-calibration/1","method":5})");
+  out = rigcal("solve -q " + dir.string() + " --truth " + (dir / "truth.json").string(), rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("\"method\" must be a string"), std::string::npos) << out;
+}
