@@ -5,7 +5,8 @@
 #   ./setup.sh            install packages only (idempotent, offline when done)
 #   ./setup.sh build      + configure and build the Release tree (build/)
 #   ./setup.sh demo       + record an emulated paper run and calibrate it
-#   ./setup.sh test       + Release ctest, then ASan+UBSan Debug ctest
+#   ./setup.sh test       + Release ctest, then ASan+UBSan Debug ctest, then
+#                           every fuzzer for 30 s (clang tree build-fuzz/)
 #
 # Runs as root on a fresh Debian 12 (bookworm); uses sudo only when not root.
 set -euo pipefail
@@ -20,6 +21,7 @@ PACKAGES=(
   gnuplot-nox can-utils mbpoll python3 python3-can python3-pymodbus
   qemu-system-x86 linux-image-amd64 busybox-static cpio
   systemd socat iproute2 clang-format
+  clang libclang-rt-14-dev
 )
 
 missing=()
@@ -44,6 +46,10 @@ build_release() {
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
   cmake --build build -j "$JOBS"
 }
+build_fuzz() {
+  CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRIG_FUZZ=ON
+  cmake --build build-fuzz -j "$JOBS" --target fuzzers
+}
 build_asan() {
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRIG_SANITIZE=ON
   cmake --build build-asan -j "$JOBS"
@@ -62,6 +68,8 @@ case "${1:-}" in
     build_asan
     (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
       ctest --output-on-failure -j "$JOBS" -LE slow)
+    build_fuzz
+    tests/fuzz/run_all.sh 30 "$JOBS"
     ;;
   *) echo "usage: ./setup.sh [build|demo|test]" >&2; exit 2 ;;
 esac

@@ -1,6 +1,7 @@
 #include "rig/proto/canopen.h"
 
 #include <cstdio>
+#include <stdexcept>
 
 namespace rig::proto::canopen {
 
@@ -65,6 +66,13 @@ void put_mux(CanFrame& f, uint16_t index, uint8_t sub) {
 uint16_t get_index(const CanFrame& f) {
   return static_cast<uint16_t>(f.data[1] | (f.data[2] << 8));
 }
+// An expedited transfer carries 1..4 bytes in data[4..7]; anything else is a
+// caller's bug that would write past the frame.
+void check_expedited_size(const char* what, uint8_t size) {
+  if (size < 1 || size > 4)
+    throw std::invalid_argument(std::string(what) + ": expedited SDO size " + std::to_string(size) +
+                                " bytes; use 1, 2, 3 or 4");
+}
 uint8_t expedited_cmd(uint8_t cs, uint8_t size) {
   return static_cast<uint8_t>(cs | ((4 - size) << 2) | kExpedited | kSizeIndicated);
 }
@@ -79,6 +87,7 @@ CanFrame sdo_upload_request(uint8_t node, uint16_t index, uint8_t sub) {
 
 CanFrame sdo_download_request(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
                               uint8_t size) {
+  check_expedited_size("sdo_download_request", size);
   CanFrame f = frame(kCobSdoRx + node, 8);
   f.data[0] = expedited_cmd(kCcsDownload, size);
   put_mux(f, index, sub);
@@ -106,6 +115,7 @@ bool parse_sdo_request(const CanFrame& f, SdoRequest& out) {
 
 CanFrame sdo_upload_response(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
                              uint8_t size) {
+  check_expedited_size("sdo_upload_response", size);
   CanFrame f = frame(kCobSdoTx + node, 8);
   f.data[0] = expedited_cmd(kScsUpload, size);
   put_mux(f, index, sub);

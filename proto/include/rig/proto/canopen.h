@@ -51,10 +51,12 @@ struct SdoRequest {
   Kind kind = Kind::upload;
   uint16_t index = 0;
   uint8_t sub = 0;
-  uint8_t size = 0;    ///< download: 1, 2 or 4 bytes
+  uint8_t size = 0;    ///< download: 1..4 bytes
   uint32_t value = 0;  ///< download: the value, little-endian on the wire
 };
 CanFrame sdo_upload_request(uint8_t node, uint16_t index, uint8_t sub);
+/// Expedited download of `size` bytes of `value`; throws std::invalid_argument
+/// unless size is 1..4 (an expedited frame holds no more).
 CanFrame sdo_download_request(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
                               uint8_t size);
 /// Parses a client request (server side). False if not an expedited
@@ -70,6 +72,7 @@ struct SdoResponse {
   uint8_t size = 0;         ///< upload: bytes given (0 = not indicated)
   uint32_t abort_code = 0;  ///< abort: CiA 301 abort code
 };
+/// Expedited upload answer; size 1..4 as for sdo_download_request (throws otherwise).
 CanFrame sdo_upload_response(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
                              uint8_t size);
 CanFrame sdo_download_response(uint8_t node, uint16_t index, uint8_t sub);

@@ -1,0 +1,40 @@
+# libFuzzer harnesses (clang; configure with -DRIG_FUZZ=ON, see README.md
+# "Fuzzing"): one executable fuzz_<name> per parser or decoder, seed corpus
+# in corpus/<name>/, dictionary <name>.dict where one helps. The libraries
+# are built with -fsanitize=fuzzer-no-link,address,undefined (top level);
+# `ninja fuzzers` builds them all, run_all.sh runs them.
+
+# The parsers' own source files and the drivers (config.cpp checks the
+# transport strings), not the whole rig_calib / rig_daemon: instrumenting
+# the solvers takes minutes. A parser that starts calling into another file
+# fails to link here; add that file.
+set(R ${PROJECT_SOURCE_DIR})
+file(GLOB RIG_FUZZ_DRIVERS_SOURCES CONFIGURE_DEPENDS ${R}/drivers/src/*.cpp)
+add_library(rig_fuzz_parsers STATIC
+  ${R}/calib/src/run_format.cpp ${R}/calib/src/plan.cpp ${RIG_FUZZ_DRIVERS_SOURCES}
+  ${R}/daemon/src/config.cpp ${R}/daemon/src/control_server.cpp)
+target_include_directories(rig_fuzz_parsers PUBLIC ${R}/calib/include ${R}/drivers/include
+                                                   ${R}/daemon/include)
+target_link_libraries(rig_fuzz_parsers PUBLIC rig_proto Eigen3::Eigen nlohmann_json::nlohmann_json
+                                              PkgConfig::TOMLPP spdlog::spdlog Boost::boost
+                                              PkgConfig::MODBUS PkgConfig::GPIOD Threads::Threads)
+
+set(RIG_FUZZERS)
+function(rig_add_fuzzer name)
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_link_libraries(fuzz_${name} PRIVATE ${ARGN})
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  set(RIG_FUZZERS ${RIG_FUZZERS} fuzz_${name} PARENT_SCOPE)
+endfunction()
+
+rig_add_fuzzer(socketcand rig_proto)
+rig_add_fuzzer(gpio_tcp rig_proto)
+rig_add_fuzzer(imu_can rig_proto)
+rig_add_fuzzer(canopen rig_proto)
+rig_add_fuzzer(modbus rig_proto)
+rig_add_fuzzer(control rig_fuzz_parsers)
+rig_add_fuzzer(config rig_fuzz_parsers)
+rig_add_fuzzer(plan rig_fuzz_parsers)
+rig_add_fuzzer(run rig_fuzz_parsers)
+rig_add_fuzzer(calibration rig_fuzz_parsers)
+add_custom_target(fuzzers DEPENDS ${RIG_FUZZERS})

@@ -1,0 +1,47 @@
+// libFuzzer harness: rig-run/1 run directories (proto/rig-run-format.md)
+// read with rig::read_run. The input holds the four files separated by
+// lines "%%": run.json, steps.csv, table.csv, imu.csv (a missing part is a
+// missing file). Bad input must come back as rig::InputError; any other
+// exception escapes and is a finding.
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <string_view>
+
+#include "fuzz_check.h"
+#include "fuzz_temp_dir.h"
+#include "rig/calib/run_format.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const char* const kFiles[] = {"run.json", "steps.csv", "table.csv", "imu.csv"};
+  const auto dir = rig::fuzz::temp_dir() / "run";
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  std::string_view in(reinterpret_cast<const char*>(data), size);
+  bool more = true;
+  for (const char* name : kFiles) {
+    if (!more) {
+      std::filesystem::remove(dir / name, ec);
+      continue;
+    }
+    const size_t sep = in.find("\n%%\n");
+    rig::fuzz::write_file(dir / name, in.substr(0, sep));
+    if (sep == std::string_view::npos)
+      more = false;
+    else
+      in.remove_prefix(sep + 4);
+  }
+  try {
+    const rig::Run run = rig::read_run(dir);
+    FUZZ_CHECK(run.info.imu_rate_hz > 0 && std::isfinite(run.info.imu_rate_hz));
+    for (size_t i = 0; i < run.imu.size(); ++i) {
+      FUZZ_CHECK(std::isfinite(run.imu[i].t_s) && run.imu[i].dtheta_b.allFinite() &&
+                 run.imu[i].dv_b.allFinite());
+      FUZZ_CHECK(i == 0 || run.imu[i].t_s > run.imu[i - 1].t_s);
+    }
+    for (const auto& t : run.table) FUZZ_CHECK(std::isfinite(t.t_s) && t.angle_rad.allFinite());
+  } catch (const rig::InputError& e) {
+    FUZZ_CHECK(*e.what() != '\0');
+  }
+  return 0;
+}
