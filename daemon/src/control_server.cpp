@@ -134,6 +134,7 @@ class StreamSession final : public Session {
         self->close();
         return;
       }
+      self->greeted_ = true;
       self->send(self->server_.banner(self->listener_->tcp));
       self->read_next();
     });
@@ -213,7 +214,9 @@ class StreamSession final : public Session {
       arm(deadline_);
       return;
     }
-    if (!authed_)
+    if (!greeted_)  // the TLS handshake did not finish: nothing can be said
+      close();
+    else if (!authed_)
       close_soon(
           error_reply("auth_timeout", "no {\"cmd\":\"auth\",\"token\":...} within " +
                                           std::to_string(server_.limits().handshake.count()) +
@@ -362,6 +365,7 @@ class StreamSession final : public Session {
   asio::streambuf buf_;
   std::deque<std::string> out_;
   json pending_id_;
+  bool greeted_ = false;  ///< the banner is out (after the TLS handshake)
   bool authed_ = false, deferred_ = false, reading_ = false, closing_ = false;
   bool writing_ = false, close_after_write_ = false;
 };

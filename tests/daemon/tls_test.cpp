@@ -79,7 +79,8 @@ TEST_F(Tls, RigctlVerifiesTheCertificateAndTheHost) {
 
 // GIVEN the TLS listener
 // WHEN rigctl brings a wrong token over TLS, or a client speaks plain TCP
-// THEN the token is refused; the plain client gets nothing in clear
+// THEN the token is refused; the plain client gets nothing in clear, and a
+//      silent one is closed by the handshake timeout
 TEST_F(Tls, TheTokenIsStillRequiredAndNothingIsSentInClear) {
   write_private(rig->dir / "wrong", "not-the-token-1\n");
   auto [rc, out] = rigctl_tcp("127.0.0.1", "server.pem", "wrong");
@@ -89,6 +90,11 @@ TEST_F(Tls, TheTokenIsStillRequiredAndNothingIsSentInClear) {
   ASSERT_TRUE(plain.ok());
   plain.send_raw("{\"cmd\":\"status\"}\n");
   EXPECT_TRUE(plain.read().is_null());  // no banner, closed
+  // A connection that never starts the TLS handshake is closed after 2 s.
+  auto silent = LineClient::tcp(tcp_port);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(silent.read().is_null());
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s) << "not closed by the handshake timeout";
 }
 
 std::pair<int, std::string> check(const fs::path& dir, const std::string& control) {
