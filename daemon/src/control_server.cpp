@@ -58,29 +58,6 @@ void prune(std::vector<std::weak_ptr<Session>>& v) {
   });
 }
 
-/// Parses one request line; on failure `error` says precisely why.
-json parse_request(const std::string& line, std::string& error) {
-  try {
-    json j = json::parse(line);
-    if (!j.is_object())
-      error = "not a JSON object; send one object per line, e.g. {\"cmd\":\"status\"}";
-    return j;
-  } catch (const json::parse_error& e) {
-    const std::string what = e.what();
-    if (what.find("UTF-8") != std::string::npos)
-      error = "invalid UTF-8 at byte " + std::to_string(e.byte) +
-              "; requests must be UTF-8 JSON, one object per line";
-    else
-      error = "invalid JSON at byte " + std::to_string(e.byte) +
-              "; send one object per line, e.g. {\"cmd\":\"status\"}";
-  } catch (const json::out_of_range&) {
-    error = "a number is out of range (it must fit a double, |x| < 1.8e308)";
-  } catch (const json::exception&) {
-    error = "invalid JSON; send one object per line, e.g. {\"cmd\":\"status\"}";
-  }
-  return nullptr;
-}
-
 std::string tcp_address(const Socket& s) {
   boost::system::error_code ec;
   const auto g = s.remote_endpoint(ec);
@@ -385,6 +362,28 @@ void refuse(Socket& s, bool plain, const std::string& why) {
 
 json error_reply(const std::string& code, const std::string& message) {
   return {{"ok", false}, {"error", code}, {"message", message}};
+}
+
+json parse_request(const std::string& line, std::string& error) {
+  try {
+    json j = json::parse(line);
+    if (!j.is_object())
+      error = "not a JSON object; send one object per line, e.g. {\"cmd\":\"status\"}";
+    return j;
+  } catch (const json::parse_error& e) {
+    const std::string what = e.what();
+    if (what.find("UTF-8") != std::string::npos)
+      error = "invalid UTF-8 at byte " + std::to_string(e.byte) +
+              "; requests must be UTF-8 JSON, one object per line";
+    else
+      error = "invalid JSON at byte " + std::to_string(e.byte) +
+              "; send one object per line, e.g. {\"cmd\":\"status\"}";
+  } catch (const json::out_of_range&) {
+    error = "a number is out of range (it must fit a double, |x| < 1.8e308)";
+  } catch (const json::exception&) {
+    error = "invalid JSON; send one object per line, e.g. {\"cmd\":\"status\"}";
+  }
+  return nullptr;
 }
 
 ControlServer::ControlServer(asio::io_context& io, RequestHandler handler, std::string token,

@@ -31,6 +31,11 @@ using RequestHandler =
 /// An error reply: {"ok": false, "error": code, "message": message}.
 nlohmann::json error_reply(const std::string& code, const std::string& message);
 
+/// Parses one request line. On failure returns null or the non-object and
+/// sets `error` to why (invalid UTF-8 / JSON at byte N, a number out of
+/// range, not an object); the bad_request message.
+nlohmann::json parse_request(const std::string& line, std::string& error);
+
 /// The limits of the control listeners (proto/control.md "Limits").
 struct ControlLimits {
   size_t unix_sessions = 32;                        ///< open Unix-socket sessions
