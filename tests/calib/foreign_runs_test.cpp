@@ -54,3 +54,15 @@ TEST(ForeignRuns, NoisyRunWithinThreeAndAHalfSigma) {
   for (int i = 0; i < kNumParams; ++i)
     EXPECT_LT(std::abs(s.estimate.k[i] - truth.parameters.k[i]), 4 * s.sigma[i]) << kParamNames[i];
 }
+
+// Both reference runs pass rigcal solve's checks (reader ranges, gaps,
+// outliers, convergence, noise-model factor): exit 0, not marked forced.
+TEST(ForeignRuns, RigcalSolvePassesEveryQualityCheck) {
+  for (const char* name : {"run-ideal", "run-noisy"}) {
+    const fs::path out = foreign_dir() / (std::string(name) + ".cal.json");
+    const auto r = test::run_command(std::string(RIG_BIN_DIR) + "/rigcal solve -q " +
+                                     (foreign_dir() / name).string() + " -o " + out.string());
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.output;
+    EXPECT_FALSE(read_calibration(out).forced) << name;
+  }
+}

@@ -17,21 +17,12 @@ fs::path write_small_run(const std::string& name) {
   p.rotations.push_back({Vec3::UnitX(), kPi / 2});
   const rig::Run run = test::make_synthetic_run(cfg, {p});
   const fs::path dir = test::temp_dir(name);
-  RunWriter w(dir, run.info);
-  for (const auto& s : run.imu) w.append_imu(s);
-  for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
-  for (const auto& s : run.steps) w.append_step(s);
-  w.close();
+  test::write_run(run, dir);
   return dir;
 }
 
 std::string read_error(const fs::path& dir) {
-  try {
-    read_run(dir);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::input_error_of([&] { read_run(dir); });
 }
 
 }  // namespace

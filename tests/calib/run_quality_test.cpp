@@ -29,11 +29,7 @@ rig::Run noisy_paper_run(unsigned seed = 3) {
 
 fs::path write_run(const rig::Run& run, const std::string& name) {
   const fs::path dir = test::temp_dir(name);
-  RunWriter w(dir, run.info);
-  for (const auto& s : run.imu) w.append_imu(s);
-  for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
-  for (const auto& s : run.steps) w.append_step(s);
-  w.close();
+  test::write_run(run, dir);
   return dir;
 }
 
@@ -118,13 +114,8 @@ TEST(RunFormat, StepsCutShortAreRefused) {
   for (int i = 0; i < 9; ++i) pos = steps.find('\n', pos) + 1;  // header + 8 rows
   test::write_text(dir / "steps.csv", steps.substr(0, pos));
   // THEN the reader says steps.csv is incomplete
-  try {
-    read_run(dir);
-    FAIL() << "read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("steps.csv: 8 steps end at"), std::string::npos)
-        << e.what();
-  }
+  const std::string e = test::input_error_of([&] { read_run(dir); });
+  EXPECT_NE(e.find("steps.csv: 8 steps end at"), std::string::npos) << e;
 }
 
 TEST(RunFormat, CalibrationWithWrongTypesIsAnInputError) {
@@ -135,21 +126,11 @@ TEST(RunFormat, CalibrationWithWrongTypesIsAnInputError) {
   std::string text = test::read_text(dir / "c.json");
   text.replace(text.find("\"systematic\""), 12, "5");
   test::write_text(dir / "c.json", text);
-  try {
-    read_calibration(dir / "c.json");
-    FAIL() << "read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("c.json: \"method\" must be a string"), std::string::npos)
-        << e.what();
-  }
+  std::string e = test::input_error_of([&] { read_calibration(dir / "c.json"); });
+  EXPECT_NE(e.find("c.json: \"method\" must be a string"), std::string::npos) << e;
   test::write_text(dir / "d.json", R"({"format":"rig-calibration/1","parameters":{"dKax":1e400}})");
-  try {
-    read_calibration(dir / "d.json");
-    FAIL() << "read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("not valid JSON (number overflow"), std::string::npos)
-        << e.what();
-  }
+  e = test::input_error_of([&] { read_calibration(dir / "d.json"); });
+  EXPECT_NE(e.find("not valid JSON (number overflow"), std::string::npos) << e;
 }
 
 TEST(RunFormat, ForcedCalibrationRoundTrips) {
@@ -217,17 +198,17 @@ TEST(RigcalSolve, NotConvergedExitsThree) {
 }
 
 TEST(RigcalSolve, NoiseModelFactorAboveThresholdExitsThree) {
-  // GIVEN a run whose dwells carry accelerometer offsets that change from
-  //       step to step by 20 noise sigma of Y2 (a disturbed rig): no outlier
-  //       sample, but Y2 scatter the white-noise model cannot explain
+  // GIVEN a run whose dwells carry accelerometer offsets (constant in each
+  //       dwell, 2,000 ug changing from step to step: a disturbed rig): no
+  //       outlier sample, no extra scatter within a dwell, but Y2 scatter the
+  //       white-noise model cannot explain
   rig::Run run = noisy_paper_run();
   std::mt19937_64 rng(7);
   std::normal_distribution<double> nd(0.0, 1.0);
   for (const StepWindow& w : run.steps) {
-    const Vec3 offset_mps2 = 200 * kMicroG * Vec3(nd(rng), nd(rng), nd(rng));
+    const Vec3 offset_mps2 = 2000 * kMicroG * Vec3(nd(rng), nd(rng), nd(rng));
     for (auto& s : run.imu)
-      if (s.t_s > w.rotate_end_s + 0.5 * (w.dwell_end_s - w.rotate_end_s) && s.t_s <= w.dwell_end_s)
-        s.dv_b += offset_mps2 * 0.02;
+      if (s.t_s > w.rotate_end_s && s.t_s <= w.dwell_end_s) s.dv_b += offset_mps2 * 0.02;
   }
   ASSERT_TRUE(find_imu_outliers(run).empty());
   const SystematicResult r = solve_systematic(run);

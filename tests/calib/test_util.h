@@ -7,8 +7,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
+
+#include "rig/calib/run_format.h"
 
 namespace rig::test {
 
@@ -37,6 +40,25 @@ inline void replace_line(const std::filesystem::path& p, int n, const std::strin
   std::string out, l;
   for (int i = 1; std::getline(in, l); ++i) out += (i == n ? line : l) + "\n";
   write_text(p, out);
+}
+
+/// Writes `run` as a rig-run/1 directory `dir` (created).
+inline void write_run(const rig::Run& run, const std::filesystem::path& dir) {
+  RunWriter w(dir, run.info);
+  for (const auto& s : run.imu) w.append_imu(s);
+  for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
+  for (const auto& s : run.steps) w.append_step(s);
+  w.close();
+}
+
+/// The message of the InputError `f` throws; "" when it throws none.
+inline std::string input_error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
 }
 
 struct CommandResult {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "rig/calib/toml_section.h"
+#include "test_util.h"
 
 using namespace rig;
 using rig::calib::detail::parse_toml;
@@ -10,12 +11,7 @@ using rig::calib::detail::TomlSection;
 
 namespace {
 std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return rig::test::input_error_of(f);
 }
 }  // namespace
 

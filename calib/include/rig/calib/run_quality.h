@@ -44,10 +44,12 @@ std::string describe_outlier(const Run& run, const ImuOutlier& o);
 void replace_imu_outliers(Run& run, const std::vector<ImuOutlier>& outliers);
 
 /// Above this noise-model factor the systematic result is refused: the
-/// white-noise model does not explain the Y2 residuals (a disturbed run,
-/// outliers the detector missed, wrong site values). From 400 emulated
-/// paper runs with bias instability (calib/README.md "Quality checks").
-inline constexpr double kMaxNoiseModelFactor = 3.0;
+/// white-noise model does not explain the Y2 residuals by far (a disturbed
+/// run, outliers the detector missed, a wrong site). Bias instability is
+/// not in the model and raises the factor on honest runs: 160 emulated
+/// paper runs with Gauss-Markov bias instability up to 3x the 1-s white
+/// noise reached 32.3 (calib/README.md "Quality checks"); 50 leaves 1.5x.
+inline constexpr double kMaxNoiseModelFactor = 50.0;
 
 /// A Y2 residual (RMS per degree of freedom) below this is an exact fit
 /// (noise-free emulated data, 1e-3 ug): the noise-model factor is not checked.
