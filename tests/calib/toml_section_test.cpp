@@ -15,16 +15,20 @@ std::string error_of(const std::function<void()>& f) {
 }
 }  // namespace
 
-TEST(TomlSection, IntegerBeyondDoublePrecisionIsANumberAndRangeChecked) {
-  // GIVEN an integer a double cannot hold exactly (2^53 + 1)
-  const toml::table t = parse_toml("x = 1\ndwell_s = 9007199254740993\n", "cfg.toml");
+TEST(TomlSection, IntegerBeyondDoublePrecisionNamesFileLineAndKey) {
+  // GIVEN an integer a double cannot hold exactly (2^53 + 1), and one out of range
+  const toml::table t =
+      parse_toml("x = 1\ndwell_s = 9007199254740993\nalign_s = 100000\n", "cfg.toml");
   TomlSection s(t, "cfg.toml", "plan");
-  // THEN it reads as a number (rounded), and a range check names file:line and key
-  EXPECT_DOUBLE_EQ(s.number("dwell_s").value(), 9007199254740992.0);
-  const std::string e = error_of([&] { s.number_in("dwell_s", 0, 86400, "s"); });
-  EXPECT_NE(e.find("cfg.toml:2: plan.dwell_s = 9.0072e+15 is out of range; use a value in [0, "
-                   "86400] s"),
+  // THEN each is an InputError naming file:line and key (not "bad optional access")
+  std::string e = error_of([&] { s.number("dwell_s"); });
+  EXPECT_NE(e.find("cfg.toml:2: plan.dwell_s = 9007199254740993 is too large a number"),
             std::string::npos)
+      << e;
+  e = error_of([&] { s.number_in("align_s", 0, 86400, "s"); });
+  EXPECT_NE(
+      e.find("cfg.toml:3: plan.align_s = 100000 is out of range; use a value in [0, 86400] s"),
+      std::string::npos)
       << e;
   EXPECT_EQ(s.number_in("x", 0, 2).value(), 1.0);
 }

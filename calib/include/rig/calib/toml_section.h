@@ -5,6 +5,7 @@
 
 #include <toml++/toml.h>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <optional>
 #include <set>
@@ -40,15 +41,20 @@ class TomlSection {
     throw InputError(where(key) + " " + what);
   }
 
-  /// An integer or floating-point value as a double. (toml++'s value<double>()
-  /// is empty for an integer a double cannot hold exactly, e.g.
-  /// 9007199254740993; such a value is taken rounded, and range checks
-  /// judge it.)
+  /// An integer or floating-point value as a double. An integer beyond
+  /// +-2^53 is refused: a double no longer holds it exactly (toml++'s
+  /// value<double>() is then empty), and no setting needs one.
   std::optional<double> number(const std::string& key) {
     seen_.insert(key);
     const toml::node* n = t_.get(key);
     if (!n) return std::nullopt;
-    if (const auto* i = n->as_integer()) return static_cast<double>(i->get());
+    if (const auto* i = n->as_integer()) {
+      constexpr int64_t kExact = int64_t{1} << 53;
+      if (i->get() > kExact || i->get() < -kExact)
+        fail(key, "= " + std::to_string(i->get()) +
+                      " is too large a number (beyond 2^53); give a value in range");
+      return static_cast<double>(i->get());
+    }
     if (const auto* f = n->as_floating_point()) {
       if (!std::isfinite(f->get())) fail(key, "must be a finite number, not " + fmt(f->get()));
       return f->get();
