@@ -58,29 +58,6 @@ void prune(std::vector<std::weak_ptr<Session>>& v) {
   });
 }
 
-/// Parses one request line; on failure `error` says precisely why.
-json parse_request(const std::string& line, std::string& error) {
-  try {
-    json j = json::parse(line);
-    if (!j.is_object())
-      error = "not a JSON object; send one object per line, e.g. {\"cmd\":\"status\"}";
-    return j;
-  } catch (const json::parse_error& e) {
-    const std::string what = e.what();
-    if (what.find("UTF-8") != std::string::npos)
-      error = "invalid UTF-8 at byte " + std::to_string(e.byte) +
-              "; requests must be UTF-8 JSON, one object per line";
-    else
-      error = "invalid JSON at byte " + std::to_string(e.byte) +
-              "; send one object per line, e.g. {\"cmd\":\"status\"}";
-  } catch (const json::out_of_range&) {
-    error = "a number is out of range (it must fit a double, |x| < 1.8e308)";
-  } catch (const json::exception&) {
-    error = "invalid JSON; send one object per line, e.g. {\"cmd\":\"status\"}";
-  }
-  return nullptr;
-}
-
 std::string tcp_address(const Socket& s) {
   boost::system::error_code ec;
   const auto g = s.remote_endpoint(ec);
@@ -134,6 +111,7 @@ class StreamSession final : public Session {
         self->close();
         return;
       }
+      self->greeted_ = true;
       self->send(self->server_.banner(self->listener_->tcp));
       self->read_next();
     });
@@ -213,7 +191,9 @@ class StreamSession final : public Session {
       arm(deadline_);
       return;
     }
-    if (!authed_)
+    if (!greeted_)  // the TLS handshake did not finish: nothing can be said
+      close();
+    else if (!authed_)
       close_soon(
           error_reply("auth_timeout", "no {\"cmd\":\"auth\",\"token\":...} within " +
                                           std::to_string(server_.limits().handshake.count()) +
@@ -362,6 +342,7 @@ class StreamSession final : public Session {
   asio::streambuf buf_;
   std::deque<std::string> out_;
   json pending_id_;
+  bool greeted_ = false;  ///< the banner is out (after the TLS handshake)
   bool authed_ = false, deferred_ = false, reading_ = false, closing_ = false;
   bool writing_ = false, close_after_write_ = false;
 };
@@ -381,6 +362,28 @@ void refuse(Socket& s, bool plain, const std::string& why) {
 
 json error_reply(const std::string& code, const std::string& message) {
   return {{"ok", false}, {"error", code}, {"message", message}};
+}
+
+json parse_request(const std::string& line, std::string& error) {
+  try {
+    json j = json::parse(line);
+    if (!j.is_object())
+      error = "not a JSON object; send one object per line, e.g. {\"cmd\":\"status\"}";
+    return j;
+  } catch (const json::parse_error& e) {
+    const std::string what = e.what();
+    if (what.find("UTF-8") != std::string::npos)
+      error = "invalid UTF-8 at byte " + std::to_string(e.byte) +
+              "; requests must be UTF-8 JSON, one object per line";
+    else
+      error = "invalid JSON at byte " + std::to_string(e.byte) +
+              "; send one object per line, e.g. {\"cmd\":\"status\"}";
+  } catch (const json::out_of_range&) {
+    error = "a number is out of range (it must fit a double, |x| < 1.8e308)";
+  } catch (const json::exception&) {
+    error = "invalid JSON; send one object per line, e.g. {\"cmd\":\"status\"}";
+  }
+  return nullptr;
 }
 
 ControlServer::ControlServer(asio::io_context& io, RequestHandler handler, std::string token,
