@@ -67,6 +67,7 @@ struct Daemon::Impl {
   std::atomic<bool> stopping{false};
   bool rig_connected = false;  ///< the connector got every link once
   bool rig_ready = false;      ///< every link answers now (on_tick)
+  bool was_ready = false;      ///< rig_ready has been true once
   std::string rig_error = "connecting";
   drivers::SafetyTrip trip = drivers::SafetyTrip::none;
 
@@ -150,10 +151,10 @@ struct Daemon::Impl {
     stream = std::make_unique<ImuStream>(*imu_keep, cfg.imu_rate_hz, cfg.site());
     stream->start();
     rig_connected = true;
-    rig_ready = true;
-    rig_error.clear();
+    rig_error = "waiting for the first IMU sample";
     notifier.ready("ready: listening, rig reachable, idle");
     spdlog::info("rigd ready");
+    update_ready();
   }
 
   /// "" while the turntable, the IMU and the GPIO lines all answer, else
@@ -172,10 +173,11 @@ struct Daemon::Impl {
     const std::string why = rig_fault();
     if (why.empty() == rig_ready && why == rig_error) return;
     if (why.empty())
-      spdlog::info("rig ready again: every link answers");
+      spdlog::info("rig ready{}: every link answers", was_ready ? " again" : "");
     else if (rig_ready)
       spdlog::error("rig not ready: {}", why);
     rig_ready = why.empty();
+    was_ready = was_ready || rig_ready;
     rig_error = why;
   }
 

@@ -253,7 +253,15 @@ void Sequencer::tick(drivers::SafetyTrip trip) {
   const double t = sensor_now();
   if (std::isnan(t)) return;
   if (!std::isnan(deadline_t_) && t > deadline_t_) {
-    abort("turntable: " + std::string(phase_name(phase_)) + " did not reach in-position in time");
+    // The timeout (3 x the planned motion time + 60 s of sensor time,
+    // proto/modbus-turntable.md "Timing"): name the axes still not there.
+    std::string axes;
+    const auto st = rig_.table.state();
+    for (int a : moving_axes_)
+      if (!st.axis[a].in_position || st.axis[a].moving)
+        axes += (axes.empty() ? "" : ", ") + std::string(drivers::axis_name(Axis(a)));
+    abort("turntable: " + std::string(phase_name(phase_)) + " did not reach in-position in time (" +
+          (axes.empty() ? "?" : axes) + " axis never reported in_position)");
     return;
   }
   switch (phase_) {

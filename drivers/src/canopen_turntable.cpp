@@ -111,10 +111,12 @@ struct CanopenTurntable::Protocol final : TurntableProtocol {
   }
 
   void poll(Clock::time_point until) override {
-    // The poll period is the SYNC period: one state update per SYNC.
+    // The poll period is the SYNC period (one state update per SYNC), never
+    // below the configured one: the bus load stays what was planned for it
+    // (the IMU may share the bus).
     const auto want =
         std::max(std::chrono::duration_cast<std::chrono::milliseconds>(link->poll_period()),
-                 std::chrono::milliseconds(2));
+                 std::max(opt.sync_period, std::chrono::milliseconds(2)));
     if (want != master->sync_period()) master->set_sync_period(want);
     // Service the bus (SYNC, heartbeats, TPDOs) for up to one period, back
     // at once for a command.

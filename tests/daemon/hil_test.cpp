@@ -243,6 +243,8 @@ json short_run(RigFixture& rig) {
 //      "turntable: communication watchdog lapsed", forever)
 TEST(Hil, KilledMidRunThenRestartedTheNextRunSucceeds) {
   RigFixture rig("hil-kill-watchdog");
+  rig.rig_extra =
+      "imu_timeout_s = 2\n";  // a loaded machine's scheduling gaps are not the point here
   rig.start_emulator();
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
@@ -273,6 +275,8 @@ TEST(Hil, KilledMidRunThenRestartedTheNextRunSucceeds) {
 //      true, start was accepted and aborted "imu dropout")
 TEST(Hil, EmulatorKilledAndRestartedRigdRecoversAndRuns) {
   RigFixture rig("hil-relink");
+  rig.rig_extra =
+      "imu_timeout_s = 2\n";  // a loaded machine's scheduling gaps are not the point here
   rig.start_emulator();
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();

@@ -117,8 +117,8 @@ class Turntable {
   /// Called on the driver's thread after every poll.
   virtual void on_state(std::function<void(const TurntableState&)> cb) = 0;
   /// Changes the state poll period (wall time; 0 = back to back, as fast
-  /// as the link answers), from any thread. CANopen: the SYNC period
-  /// (at least 2 ms).
+  /// as the link answers), from any thread. CANopen: the SYNC period,
+  /// never below CanopenOptions::sync_period.
   virtual void set_poll_period(std::chrono::microseconds period) = 0;
 };
 
