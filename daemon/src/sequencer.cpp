@@ -195,7 +195,14 @@ void Sequencer::command_done(uint64_t gen, const std::string& err) {
   if (gen != cmd_gen_ || phase_ >= Phase::solve) return;
   --pending_cmds_;
   if (!err.empty()) {
-    abort("turntable: " + err);
+    // A command the table refused because of an e-stop, an open interlock
+    // or a link loss it has not been polled for yet: the next poll names
+    // the cause (tick()); the command's error is the reason only if not.
+    if (cmd_error_.empty()) {
+      cmd_error_ = "turntable: " + err;
+      cmd_error_polls_ = rig_.table.state().polls;
+      cmd_error_at_ = std::chrono::steady_clock::now();
+    }
     return;
   }
   if (pending_cmds_ == 0) polls_after_cmd_ = rig_.table.state().polls;
@@ -248,6 +255,13 @@ void Sequencer::tick(drivers::SafetyTrip trip) {
   if (phase_ >= Phase::solve) return;
   check_safety(trip);
   if (phase_ >= Phase::solve) return;
+  if (!cmd_error_.empty()) {
+    const auto st = rig_.table.state();
+    if (st.polls >= cmd_error_polls_ + 2 || !st.connected ||
+        std::chrono::steady_clock::now() - cmd_error_at_ > std::chrono::seconds(1))
+      abort(cmd_error_);
+    return;
+  }
   static int rss_div = 0;
   if (++rss_div % 20 == 0) peak_rss_kb_ = std::max(peak_rss_kb_, resident_kb());
   const double t = sensor_now();

@@ -121,6 +121,9 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   nlohmann::json abort_stop_;      ///< the abort's stop: acknowledged or failed (outcome.json)
   nlohmann::json cleared_faults_;  ///< latched faults the preflight cleared (null = none)
   bool clearing_faults_ = false;
+  std::string cmd_error_;  ///< a command failed: the run aborts with it after the next polls
+  uint64_t cmd_error_polls_ = 0;
+  std::chrono::steady_clock::time_point cmd_error_at_{};
   uint64_t cleared_at_polls_ = 0;
 };
 
