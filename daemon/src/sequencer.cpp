@@ -423,6 +423,23 @@ void Sequencer::abort(const std::string& reason) {
   end_run("aborted", reason);
 }
 
+void Sequencer::note_safety(const json& j) {
+  safety_ = j;
+  amend_outcome("safety", j);
+}
+
+void Sequencer::amend_outcome(const std::string& key, const json& value) {
+  if (phase_ != Phase::done) return;  // the final write merges it
+  try {
+    json oc = read_json_file(dir_ / "outcome.json");
+    if (!oc.is_object()) oc = json::object();
+    oc[key] = value;
+    write_json_atomic(dir_ / "outcome.json", oc);
+  } catch (const std::exception& e) {
+    spdlog::error("run {}: recording {}: {}", id_, key, e.what());
+  }
+}
+
 void Sequencer::note_abort_stop(std::chrono::steady_clock::time_point asked,
                                 std::chrono::steady_clock::time_point at, const std::string& err) {
   // A safety record says what happened: a stop that failed is not "acknowledged".
@@ -434,6 +451,7 @@ void Sequencer::note_abort_stop(std::chrono::steady_clock::time_point asked,
     abort_stop_ = {{"stop_acked", false}, {"stop_error", err}};
     spdlog::error("run {}: the stop sent at the abort FAILED: {}", id_, err);
   }
+  amend_outcome("abort_stop", abort_stop_);
 }
 
 void Sequencer::end_run(const std::string& state, const std::string& reason) {

@@ -449,6 +449,48 @@ long vm_rss_kb(pid_t pid) {
   return 0;
 }
 
+// GIVEN a run in a rotation, rigd on the emulator's GPIO lines
+// WHEN the emulator freezes (SIGSTOP): its GPIO lines go stale, which rigd
+//      reads as an e-stop, and the stop it sends is never acknowledged
+// THEN outcome.json records the stop as failed ("stop_acked": false, the
+//      error, no latency) and rigd logs it as an error (before: "stop
+//      acknowledged 1.0 ms after detection" for a stop that had failed)
+TEST(Hil, AStopThatFailsIsRecordedAsFailed) {
+  RigFixture rig("hil-stop-fails");
+  rig.gpio_port = free_port();
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output() << rig.emulator->output();
+  Process watch(
+      {bin("rigctl"), "--socket", rig.socket().string(), "start", "--rate", "0.5", "--watch"},
+      rig.dir / "watch.out");
+  ASSERT_TRUE(rig.wait_run([](const json& r) {
+    return r.value("phase", "") == "rotate" && r.value("steps_done", 0) >= 1;
+  }));
+  rig.emulator->signal(SIGSTOP);
+  const auto wrc = watch.wait(30s);
+  std::this_thread::sleep_for(2s);  // frozen until the stop's timeouts are over
+  rig.emulator->signal(SIGCONT);
+  ASSERT_TRUE(wrc.has_value());
+  EXPECT_EQ(*wrc, 3) << watch.output();
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  json oc = final_outcome(dir);
+  // The failed stop's record arrives after its timeouts, maybe after the
+  // final outcome: it amends the file then.
+  for (int i = 0; i < 250 && !oc.contains("safety"); ++i) {
+    std::this_thread::sleep_for(20ms);
+    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
+  }
+  EXPECT_EQ(oc["state"], "aborted") << oc.dump(2);
+  ASSERT_TRUE(oc.contains("safety")) << oc.dump(2) << rig.rigd->output();
+  const json& sf = oc["safety"];
+  EXPECT_EQ(sf["stop_acked"], false) << sf.dump();
+  EXPECT_FALSE(sf.value("stop_error", "").empty()) << sf.dump();
+  EXPECT_FALSE(sf.contains("detect_to_stop_acked_ms")) << sf.dump();
+  EXPECT_FALSE(sf.contains("line_to_stop_acked_ms")) << sf.dump();
+  EXPECT_NE(rig.rigd->output().find("the stop FAILED"), std::string::npos) << rig.rigd->output();
+}
+
 // GIVEN a long plan (two rotations, 4000 s dwells: ~2.3 h of sensor time)
 //       at time scale 500, 50 Hz IMU
 // WHEN rigd records it

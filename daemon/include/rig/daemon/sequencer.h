@@ -70,7 +70,8 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   /// Waits for the solver thread (daemon shutdown).
   void join();
   /// Files a safety trip's latency record (outcome.json "safety").
-  void note_safety(const nlohmann::json& j) { safety_ = j; }
+  /// Late ones (a stop that failed after its timeouts) amend the final outcome.json.
+  void note_safety(const nlohmann::json& j);
 
  private:
   double sensor_now() const;
@@ -85,6 +86,8 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   /// Preflight: clears the latched faults rigd may clear (a lapsed watchdog,
   /// a drive back after a lost link), never an e-stop or an open interlock.
   void clear_latched_faults(const drivers::TurntableState& st);
+  /// Adds `key` to outcome.json when the run's final one is already written.
+  void amend_outcome(const std::string& key, const nlohmann::json& value);
   void note_abort_stop(std::chrono::steady_clock::time_point asked,
                        std::chrono::steady_clock::time_point at, const std::string& err);
 
