@@ -195,7 +195,14 @@ void Sequencer::command_done(uint64_t gen, const std::string& err) {
   if (gen != cmd_gen_ || phase_ >= Phase::solve) return;
   --pending_cmds_;
   if (!err.empty()) {
-    abort("turntable: " + err);
+    // A command the table refused because of an e-stop, an open interlock
+    // or a link loss it has not been polled for yet: the next poll names
+    // the cause (tick()); the command's error is the reason only if not.
+    if (cmd_error_.empty()) {
+      cmd_error_ = "turntable: " + err;
+      cmd_error_polls_ = rig_.table.state().polls;
+      cmd_error_at_ = std::chrono::steady_clock::now();
+    }
     return;
   }
   if (pending_cmds_ == 0) polls_after_cmd_ = rig_.table.state().polls;
@@ -248,12 +255,27 @@ void Sequencer::tick(drivers::SafetyTrip trip) {
   if (phase_ >= Phase::solve) return;
   check_safety(trip);
   if (phase_ >= Phase::solve) return;
+  if (!cmd_error_.empty()) {
+    const auto st = rig_.table.state();
+    if (st.polls >= cmd_error_polls_ + 2 || !st.connected ||
+        std::chrono::steady_clock::now() - cmd_error_at_ > std::chrono::seconds(1))
+      abort(cmd_error_);
+    return;
+  }
   static int rss_div = 0;
   if (++rss_div % 20 == 0) peak_rss_kb_ = std::max(peak_rss_kb_, resident_kb());
   const double t = sensor_now();
   if (std::isnan(t)) return;
   if (!std::isnan(deadline_t_) && t > deadline_t_) {
-    abort("turntable: " + std::string(phase_name(phase_)) + " did not reach in-position in time");
+    // The timeout (3 x the planned motion time + 60 s of sensor time,
+    // proto/modbus-turntable.md "Timing"): name the axes still not there.
+    std::string axes;
+    const auto st = rig_.table.state();
+    for (int a : moving_axes_)
+      if (!st.axis[a].in_position || st.axis[a].moving)
+        axes += (axes.empty() ? "" : ", ") + std::string(drivers::axis_name(Axis(a)));
+    abort("turntable: " + std::string(phase_name(phase_)) + " did not reach in-position in time (" +
+          (axes.empty() ? "?" : axes) + " axis never reported in_position)");
     return;
   }
   switch (phase_) {
@@ -401,6 +423,23 @@ void Sequencer::abort(const std::string& reason) {
   end_run("aborted", reason);
 }
 
+void Sequencer::note_safety(const json& j) {
+  safety_ = j;
+  amend_outcome("safety", j);
+}
+
+void Sequencer::amend_outcome(const std::string& key, const json& value) {
+  if (phase_ != Phase::done) return;  // the final write merges it
+  try {
+    json oc = read_json_file(dir_ / "outcome.json");
+    if (!oc.is_object()) oc = json::object();
+    oc[key] = value;
+    write_json_atomic(dir_ / "outcome.json", oc);
+  } catch (const std::exception& e) {
+    spdlog::error("run {}: recording {}: {}", id_, key, e.what());
+  }
+}
+
 void Sequencer::note_abort_stop(std::chrono::steady_clock::time_point asked,
                                 std::chrono::steady_clock::time_point at, const std::string& err) {
   // A safety record says what happened: a stop that failed is not "acknowledged".
@@ -412,6 +451,7 @@ void Sequencer::note_abort_stop(std::chrono::steady_clock::time_point asked,
     abort_stop_ = {{"stop_acked", false}, {"stop_error", err}};
     spdlog::error("run {}: the stop sent at the abort FAILED: {}", id_, err);
   }
+  amend_outcome("abort_stop", abort_stop_);
 }
 
 void Sequencer::end_run(const std::string& state, const std::string& reason) {
