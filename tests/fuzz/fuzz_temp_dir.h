@@ -1,5 +1,7 @@
 // A per-process scratch directory for harnesses whose parser reads files:
-// in /dev/shm when there is one (no disk I/O), removed at exit.
+// in $TMPDIR when set (run_all.sh points it into its work folder, so what a
+// crashed run leaves is removed with it), else /dev/shm or /tmp; removed at
+// a normal exit.
 #pragma once
 
 #include <cstdlib>
@@ -15,7 +17,10 @@ inline const std::filesystem::path& temp_dir() {
     std::filesystem::path path;
     Dir() {
       std::error_code ec;
-      std::string base = std::filesystem::is_directory("/dev/shm", ec) ? "/dev/shm" : "/tmp";
+      const char* env = std::getenv("TMPDIR");
+      std::string base = env && *env                                     ? env
+                         : std::filesystem::is_directory("/dev/shm", ec) ? "/dev/shm"
+                                                                         : "/tmp";
       std::string tmpl = base + "/rig-fuzz-XXXXXX";
       if (!::mkdtemp(tmpl.data())) std::abort();
       path = tmpl;

@@ -36,7 +36,7 @@ export here bin work seconds
 
 run_one() {
   local n=$1 dir="$work/$1"
-  mkdir -p "$dir/corpus" "$dir/artifacts"
+  mkdir -p "$dir/corpus" "$dir/artifacts" "$dir/tmp"
   cp -r "$here/corpus/$n/." "$dir/corpus/"
   local opts=(-max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=2048
               -print_final_stats=1 -artifact_prefix="$dir/artifacts/")
@@ -46,7 +46,8 @@ run_one() {
     run) opts+=(-max_len=8192) ;;
   esac
   local rc=0
-  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  TMPDIR="$dir/tmp" ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 \
+    UBSAN_OPTIONS=print_stacktrace=1 \
     "$bin/fuzz_$n" "${opts[@]}" "$dir/corpus" >"$dir/log" 2>&1 || rc=$?
   local done_line execs
   done_line=$(grep -E '^#[0-9]+[[:space:]]+DONE' "$dir/log" | tail -1 || true)
