@@ -10,8 +10,8 @@
 #include "rig/calib/run_format.h"
 #include "rig/daemon/plan_store.h"
 #include "rig/daemon/tls.h"
-#include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/transport_spec.h"
+#include "rig/drivers/turntable_registry.h"
 
 namespace rig::daemon {
 
@@ -149,10 +149,7 @@ Config parse_config(const std::string& text, const std::string& where) {
     s.num("connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
     s.finish();
     try {
-      if (drivers::is_canopen_spec(c.turntable))
-        drivers::parse_canopen_spec(c.turntable);
-      else
-        drivers::parse_turntable_spec(c.turntable);
+      drivers::check_turntable_spec(c.turntable);
     } catch (const InputError& e) {
       s.fail("turntable", e.what());
     }

@@ -449,7 +449,11 @@ struct Daemon::Impl {
     PlanConfig timing = cfg.plan;
     json opts = req.value("options", json::object());
     if (!opts.is_object()) return error_reply("bad_request", "\"options\" must be an object");
-    for (const auto& [k, v] : opts.items()) {
+    for (const auto& item : opts.items()) {
+      // Named references, not a structured binding: the lambda below
+      // captures them (clang-14 cannot capture a binding).
+      const std::string& k = item.key();
+      const json& v = item.value();
       auto positive = [&](double& out, double scale) -> bool {
         if (!v.is_number() || !(v.get<double>() > 0) || !std::isfinite(v.get<double>()))
           return false;

@@ -8,12 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "rig/calib/figures.h"
-#include "rig/calib/report.h"
-#include "rig/calib/run_figures.h"
 #include "rig/calib/run_format.h"
-#include "rig/calib/separated_solver.h"
-#include "rig/calib/systematic_solver.h"
+#include "rig/daemon/run_solve.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/version.h"
 
@@ -484,82 +480,8 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
   });
 }
 
-std::string report_figures(const Run& run, const fs::path& dir, const std::string& id) {
-  if (!calib::gnuplot_available())
-    return "figures: not drawn: gnuplot not found on PATH (install gnuplot-nox, or see "
-           "setup.sh); the text above is the whole report\n";
-  std::string out = "figures:\n";
-  const fs::path figs = dir / "figures";
-  std::error_code ec;
-  fs::create_directories(figs, ec);
-  auto draw = [&](const char* name, const char* what, auto&& make) {
-    try {
-      calib::write_figure(figs / name, make());
-      out += "  figures/" + std::string(name) + ": " + what + "\n";
-    } catch (const std::exception& e) {
-      out += "  figures/" + std::string(name) + ": not drawn: " + e.what() + "\n";
-    }
-  };
-  draw("dwell_fits.png", "velocity error of each dwell (uncompensated) with its fit", [&] {
-    return calib::dwell_fit_figure(
-        run, Compensator{}, "run " + id + ": dwell velocity error and fit (before calibration)");
-  });
-  draw("table_angles.png", "reported turntable angles over the run",
-       [&] { return calib::table_angles_figure(run, "run " + id + ": turntable angles"); });
-  return out;
-}
-
 void Sequencer::solve_worker() {
-  json result = {{"solve", "failed"}};
-  std::string summary;
-  try {
-    const Run run = read_run(dir_);
-    result["imu_samples"] = run.imu.size();
-    if (run.steps.empty()) throw InputError("no completed step to solve");
-    SolveOptions so;
-    so.threads = 2;
-    const auto t0 = std::chrono::steady_clock::now();
-    const SystematicResult sys = solve_systematic(run, so);
-    const double solve_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    Calibration cal;
-    cal.method = "systematic";
-    cal.parameters = sys.estimate;
-    cal.sigma = sys.sigma;
-    cal.has_sigma = true;
-    json extra = json::parse(systematic_summary_json(sys));
-    extra["run"] = id_;
-    extra["steps"] = run.steps.size();
-    std::string report = "rigd run " + id_ + ": systematic calibration (" +
-                         std::to_string(run.steps.size()) + " steps, " +
-                         std::to_string(sys.iterations) + " iterations)\n" +
-                         parameter_table(sys.estimate.k, sys.sigma) + "\n";
-    try {
-      const SeparatedResult sep = solve_separated(run);
-      Calibration sep_cal;
-      sep_cal.method = "separated";
-      sep_cal.parameters = sep.estimate;
-      sep_cal.sigma = sep.sigma;
-      sep_cal.has_sigma = true;
-      extra["separated"] = json::parse(calibration_json_text(sep_cal));
-      report += "separated calibration (trusts the turntable's angles)\n" +
-                parameter_table(sep.estimate.k, sep.sigma) + "\n";
-    } catch (const std::exception& e) {
-      extra["separated"] = {{"error", e.what()}};
-      report += std::string("separated calibration: not possible: ") + e.what() + "\n";
-    }
-    write_calibration(dir_ / "calibration.json", cal, extra.dump());
-    report += report_figures(run, dir_, id_);
-    {
-      std::ofstream o(dir_ / "report.txt");
-      o << report;
-    }
-    result["solve"] = "done";
-    result["solve_s"] = solve_s;
-  } catch (const std::exception& e) {
-    result["solve"] = "failed";
-    result["solve_error"] = e.what();
-  }
+  const json result = solve_run_directory(dir_, id_);
   boost::asio::post(io_, [self = shared_from_this(), result] {
     json oc = read_json_file(self->dir_ / "outcome.json");
     if (!oc.is_object()) oc = json::object();

@@ -7,7 +7,7 @@
 #include "daemon_test_util.h"
 #include "rig/calib/figures.h"
 #include "rig/calib/run_format.h"
-#include "rig/daemon/sequencer.h"
+#include "rig/daemon/run_solve.h"
 
 namespace rig::daemon::test {
 namespace {

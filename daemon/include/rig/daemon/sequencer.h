@@ -115,7 +115,6 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   int pending_cmds_ = 0;
   uint64_t cmd_gen_ = 0;
   uint64_t polls_after_cmd_ = 0;
-  bool cmd_sent_ = false;
   std::string solve_note_;
   long peak_rss_kb_ = 0;
   std::thread solver_;
@@ -134,10 +133,4 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
 std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& timing);
 /// Resident set size of this process (kB).
 long resident_kb();
-/// The end-of-run report's figures, drawn into `dir`/figures with gnuplot:
-/// dwell_fits.png (each dwell's velocity error with its fit) and
-/// table_angles.png. Returns the report's "figures:" lines, or a note
-/// saying why none were drawn (gnuplot missing); never throws.
-std::string report_figures(const Run& run, const std::filesystem::path& dir, const std::string& id);
-
 }  // namespace rig::daemon

@@ -1,0 +1,27 @@
+// The calibration at the end of a run: reads the recording, applies the
+// quality checks of `rigcal solve` (calib/README.md "Quality checks") and,
+// when they pass, writes calibration.json (systematic, the separated
+// solution beside it) and report.txt with figures. Runs on the sequencer's
+// solver thread; touches only the run directory.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "rig/calib/run_format.h"
+
+namespace rig::daemon {
+
+/// The end-of-run report's figures, drawn into `dir`/figures with gnuplot:
+/// dwell_fits.png (each dwell's velocity error with its fit) and
+/// table_angles.png. Returns the report's "figures:" lines, or a note
+/// saying why none were drawn (gnuplot missing); never throws.
+std::string report_figures(const Run& run, const std::filesystem::path& dir, const std::string& id);
+
+/// The keys it adds to outcome.json: "solve" = "done" | "rejected" (with
+/// "solve_problems", nothing written but report.txt) | "failed" (with
+/// "solve_error"), "imu_samples", "solve_s".
+nlohmann::json solve_run_directory(const std::filesystem::path& dir, const std::string& id);
+
+}  // namespace rig::daemon

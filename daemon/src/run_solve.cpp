@@ -1,0 +1,133 @@
+#include "rig/daemon/run_solve.h"
+
+#include <chrono>
+#include <fstream>
+
+#include "rig/calib/figures.h"
+#include "rig/calib/report.h"
+#include "rig/calib/run_figures.h"
+#include "rig/calib/run_format.h"
+#include "rig/calib/run_quality.h"
+#include "rig/calib/separated_solver.h"
+#include "rig/calib/systematic_solver.h"
+
+namespace rig::daemon {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+std::string report_figures(const Run& run, const fs::path& dir, const std::string& id) {
+  if (!calib::gnuplot_available())
+    return "figures: not drawn: gnuplot not found on PATH (install gnuplot-nox, or see "
+           "setup.sh); the text above is the whole report\n";
+  std::string out = "figures:\n";
+  const fs::path figs = dir / "figures";
+  std::error_code ec;
+  fs::create_directories(figs, ec);
+  auto draw = [&](const char* name, const char* what, auto&& make) {
+    try {
+      calib::write_figure(figs / name, make());
+      out += "  figures/" + std::string(name) + ": " + what + "\n";
+    } catch (const std::exception& e) {
+      out += "  figures/" + std::string(name) + ": not drawn: " + e.what() + "\n";
+    }
+  };
+  draw("dwell_fits.png", "velocity error of each dwell (uncompensated) with its fit", [&] {
+    return calib::dwell_fit_figure(
+        run, Compensator{}, "run " + id + ": dwell velocity error and fit (before calibration)");
+  });
+  draw("table_angles.png", "reported turntable angles over the run",
+       [&] { return calib::table_angles_figure(run, "run " + id + ": turntable angles"); });
+  return out;
+}
+
+namespace {
+
+/// calibration.json (systematic, with the separated solution beside it)
+/// and report.txt with its figures, for a result that passed the checks.
+void write_calibration_and_report(const Run& run, const SystematicResult& sys, const fs::path& dir,
+                                  const std::string& id) {
+  Calibration cal;
+  cal.method = "systematic";
+  cal.parameters = sys.estimate;
+  cal.sigma = sys.sigma;
+  cal.has_sigma = true;
+  json extra = json::parse(systematic_summary_json(sys));
+  extra["run"] = id;
+  extra["steps"] = run.steps.size();
+  std::string report = "rigd run " + id + ": systematic calibration (" +
+                       std::to_string(run.steps.size()) + " steps, " +
+                       std::to_string(sys.iterations) + " iterations)\n" +
+                       parameter_table(sys.estimate.k, sys.sigma) + "\n";
+  try {
+    const SeparatedResult sep = solve_separated(run);
+    Calibration sep_cal;
+    sep_cal.method = "separated";
+    sep_cal.parameters = sep.estimate;
+    sep_cal.sigma = sep.sigma;
+    sep_cal.has_sigma = true;
+    extra["separated"] = json::parse(calibration_json_text(sep_cal));
+    report += "separated calibration (trusts the turntable's angles)\n" +
+              parameter_table(sep.estimate.k, sep.sigma) + "\n";
+  } catch (const std::exception& e) {
+    extra["separated"] = {{"error", e.what()}};
+    report += std::string("separated calibration: not possible: ") + e.what() + "\n";
+  }
+  write_calibration(dir / "calibration.json", cal, extra.dump());
+  report += report_figures(run, dir, id);
+  {
+    std::ofstream o(dir / "report.txt");
+    o << report;
+  }
+}
+
+}  // namespace
+
+json solve_run_directory(const fs::path& dir, const std::string& id) {
+  json result = {{"solve", "failed"}};
+  try {
+    const Run run = read_run(dir);
+    result["imu_samples"] = run.imu.size();
+    if (run.steps.empty()) throw InputError("no completed step to solve");
+    SolveOptions so;
+    so.threads = 2;
+    const auto t0 = std::chrono::steady_clock::now();
+    // The same quality gate as `rigcal solve` (calib/README.md "Quality
+    // checks"): outlier samples, no convergence or a noise-model factor
+    // too high leave the recording but write no calibration.
+    std::vector<std::string> problems;
+    const std::vector<ImuOutlier> outliers = find_imu_outliers(run);
+    for (size_t i = 0; i < outliers.size() && i < 20; ++i)
+      problems.push_back("outlier: " + describe_outlier(run, outliers[i]));
+    if (outliers.size() > 20)
+      problems.push_back("... and " + std::to_string(outliers.size() - 20) + " more outliers");
+    const SystematicResult sys = solve_systematic(run, so);
+    const double solve_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (const auto& p : solve_problems(sys)) problems.push_back(p);
+    if (!problems.empty()) {
+      std::string report = "rigd run " + id + ": calibration refused by the quality checks:\n";
+      for (const auto& p : problems) report += "  " + p + "\n";
+      report +=
+          "no calibration.json written; inspect the recording, or solve it with\n"
+          "  rigcal solve " +
+          dir.string() +
+          " --force -o calibration.json\n"
+          "to write it anyway, marked \"forced\"\n";
+      std::ofstream(dir / "report.txt") << report;
+      result["solve"] = "rejected";
+      result["solve_s"] = solve_s;
+      result["solve_problems"] = problems;
+    } else {
+      write_calibration_and_report(run, sys, dir, id);
+      result["solve"] = "done";
+      result["solve_s"] = solve_s;
+    }
+  } catch (const std::exception& e) {
+    result["solve"] = "failed";
+    result["solve_error"] = e.what();
+  }
+  return result;
+}
+
+}  // namespace rig::daemon

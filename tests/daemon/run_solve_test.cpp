@@ -1,0 +1,86 @@
+// rigd's calibration at the end of a run applies the quality checks of
+// `rigcal solve`: an honest recording is calibrated, one with an impossible
+// sample keeps its data but gets no calibration.json (issue 12, finding 6).
+#include "rig/daemon/run_solve.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// The independent simulator's noisy run (tests/data), copied to `name`.
+fs::path foreign_noisy_run(const std::string& name) {
+  const fs::path root =
+      fs::temp_directory_path() / ("rigd-run-solve-" + std::to_string(::getpid()));
+  const fs::path src = root / "run-noisy";
+  if (!fs::exists(src)) {
+    fs::create_directories(root);
+    const std::string cmd =
+        "tar xzf " RIG_TEST_DATA_DIR "/foreign-runs-50hz.tar.gz -C " + root.string();
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  }
+  const fs::path dst = root / name;
+  fs::remove_all(dst);
+  fs::copy(src, dst);
+  return dst;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// Replaces the dv_z cell (the last column) of imu.csv line `line_no`.
+void set_dv_z(const fs::path& run, int line_no, const std::string& value) {
+  std::vector<std::string> lines;
+  {
+    std::ifstream in(run / "imu.csv");
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_GT(static_cast<int>(lines.size()), line_no);
+  std::string& l = lines[static_cast<size_t>(line_no - 1)];
+  l = l.substr(0, l.rfind(',') + 1) + value;
+  std::ofstream out(run / "imu.csv");
+  for (const auto& x : lines) out << x << "\n";
+}
+
+}  // namespace
+
+// GIVEN the independent simulator's noisy 16-step run
+// WHEN rigd solves it at the end of the run
+// THEN calibration.json and report.txt are written and the solve is "done"
+TEST(RunSolve, AnHonestRecordingIsCalibrated) {
+  const fs::path run = foreign_noisy_run("honest");
+  const auto r = rig::daemon::solve_run_directory(run, "honest");
+  EXPECT_EQ(r.value("solve", ""), "done") << r.dump();
+  EXPECT_TRUE(fs::exists(run / "calibration.json"));
+  EXPECT_NE(read_text(run / "report.txt").find("systematic calibration"), std::string::npos);
+}
+
+// GIVEN the same run with one accelerometer increment of 1e5 m/s (line 50001)
+// WHEN rigd solves it
+// THEN the solve is "rejected" naming imu.csv:50001, no calibration.json is
+//      written, the recording is untouched and report.txt says how to force it
+TEST(RunSolve, AnOutlierSampleIsRefusedAndTheRecordingKept) {
+  const fs::path run = foreign_noisy_run("outlier");
+  set_dv_z(run, 50001, "1e5");
+  const std::string imu_before = read_text(run / "imu.csv");
+  const auto r = rig::daemon::solve_run_directory(run, "outlier");
+  EXPECT_EQ(r.value("solve", ""), "rejected") << r.dump();
+  ASSERT_TRUE(r.contains("solve_problems")) << r.dump();
+  EXPECT_NE(r["solve_problems"].dump().find("imu.csv:50001"), std::string::npos) << r.dump();
+  EXPECT_FALSE(fs::exists(run / "calibration.json"));
+  EXPECT_EQ(read_text(run / "imu.csv"), imu_before);
+  const std::string report = read_text(run / "report.txt");
+  EXPECT_NE(report.find("--force"), std::string::npos) << report;
+}
