@@ -20,6 +20,7 @@ PACKAGES=(
   gnuplot-nox can-utils mbpoll python3 python3-can python3-pymodbus
   qemu-system-x86 linux-image-amd64 busybox-static cpio
   systemd socat iproute2 clang-format
+  dpkg-dev systemd-container debootstrap
 )
 
 missing=()
