@@ -62,8 +62,15 @@ wait_for() {
 cleanup() {
   local rc=$?
   if [ -n "$NSPAWN" ] && kill -0 "$NSPAWN" 2>/dev/null; then
+    # systemctl poweroff, else SIGTERM (nspawn asks the container's systemd to
+    # power off), else SIGKILL to the container's PID 1 (its whole PID namespace).
     [ -n "$LEADER" ] && q systemctl poweroff --no-block >/dev/null 2>&1
-    for _ in $(seq 30); do kill -0 "$NSPAWN" 2>/dev/null || break; sleep 1; done
+    for i in $(seq 30); do
+      kill -0 "$NSPAWN" 2>/dev/null || break
+      [ "$i" = 15 ] && kill -TERM "$NSPAWN" 2>/dev/null
+      sleep 1
+    done
+    kill -0 "$NSPAWN" 2>/dev/null || say "container powered off"
     if kill -0 "$NSPAWN" 2>/dev/null; then
       say "container did not power off in 30 s: killing it"
       [ -n "$LEADER" ] && kill -KILL "$LEADER" 2>/dev/null
@@ -126,7 +133,13 @@ if [ -z "$LEADER" ]; then
   cat "$WORK/console.log"
   skip "systemd-nspawn cannot boot a container here (console above)"
 fi
-state=$(timeout 120 nsenter -t "$LEADER" -a -- systemctl is-system-running --wait 2>&1)
+# "offline" until the container's systemd listens; then --wait waits for the boot.
+for _ in $(seq 120); do
+  state=$(timeout 120 nsenter -t "$LEADER" -a -- systemctl is-system-running --wait 2>&1)
+  case $state in running | degraded) break ;; esac
+  kill -0 "$NSPAWN" 2>/dev/null || break
+  sleep 1
+done
 say "container booted (leader pid $LEADER): $state"
 case $state in running | degraded) ;; *) cat "$WORK/console.log"; skip "systemd did not boot in the container: $state" ;; esac
 
@@ -200,15 +213,15 @@ ct runuser -u op -- rigctl status
 pid=$(prop rigd MainPID)
 restarts=$(prop rigd NRestarts)
 say "kill -STOP $pid (rigd's main process; WatchdogSec=$(prop rigd WatchdogUSec))"
-ct kill -STOP "$pid"
+ct sh -c "kill -STOP $pid"
 restarted() { p=$(prop rigd MainPID); [ "$p" != "$pid" ] && [ "$p" != 0 ] &&
   [ "$(prop rigd ActiveState)" = active ] && [ "$(prop rigd NRestarts)" -gt "$restarts" ]; }
 wait_for 90 "the watchdog restarted rigd" restarted || { ct systemctl status rigd --no-pager; fail "no watchdog restart"; }
 ct sh -c 'journalctl -u rigd --no-pager -o cat | grep -i -m2 watchdog'
 ct systemctl show rigd -p MainPID -p NRestarts -p StatusText
 
-# 10. A configuration typo stops the service: failed, exit 2, no loop.
-restarts=$(prop rigd NRestarts)
+# 10. A configuration typo stops the service: failed, exit 2, no loop
+# (systemctl restart resets NRestarts: any automatic restart counts).
 ct sed -i 's/^dwell_s = /dwel_s = /' /etc/rigd/rigd.toml
 say "systemctl restart rigd (with dwel_s)"
 ct timeout 60 systemctl restart rigd.service && fail "systemctl restart with a typo succeeded"
@@ -216,10 +229,11 @@ sleep 10 # five RestartSec= periods: a loop would show here
 ct systemctl show rigd -p ActiveState -p Result -p ExecMainStatus -p NRestarts
 [ "$(prop rigd ActiveState)" = failed ] || fail "rigd is not failed after the typo"
 [ "$(prop rigd ExecMainStatus)" = 2 ] || fail "rigd did not exit 2 on the typo"
-[ "$(prop rigd NRestarts)" = "$restarts" ] || fail "rigd was restarted after the typo (loop)"
+[ "$(prop rigd NRestarts)" = 0 ] || fail "rigd was restarted after the typo (loop)"
 errs=$(q journalctl -u rigd -p err --no-pager -o cat)
 printf '# journalctl -u rigd -p err -o cat\n%s\n' "$errs" | tee -a "$LOG"
-printf '%s\n' "$errs" | grep -q dwel_s || fail "the typo's message is not in the journal at priority err"
+[ "$(printf '%s\n' "$errs" | grep -c dwel_s)" = 1 ] ||
+  fail "the typo's message is not in the journal at priority err exactly once"
 ct sed -i 's/^dwel_s = /dwell_s = /' /etc/rigd/rigd.toml
 ct systemctl restart rigd.service || fail "rigd does not start again after the fix"
 ct systemctl is-active rigd.service rigsim.service || fail "services not active at the end"
