@@ -22,6 +22,7 @@ PACKAGES=(
   qemu-system-x86 linux-image-amd64 busybox-static cpio
   systemd socat iproute2 clang-format
   clang libclang-rt-14-dev
+  dpkg-dev systemd-container debootstrap
 )
 
 missing=()
