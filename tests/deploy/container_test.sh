@@ -134,7 +134,17 @@ if [ -z "$LEADER" ]; then
   skip "systemd-nspawn cannot boot a container here (console above)"
 fi
 # "offline" until the container's systemd listens; then --wait waits for the boot.
+# The container's init: nspawn's child that runs systemd (nspawn may fork
+# an intermediate child first, which exits; look again on every try).
+container_init() {
+  local p
+  for p in $(pgrep -P "$NSPAWN"); do
+    [ "$(cat /proc/"$p"/comm 2>/dev/null)" = systemd ] && { echo "$p"; return; }
+  done
+  pgrep -P "$NSPAWN" | head -1
+}
 for _ in $(seq 120); do
+  LEADER=$(container_init)
   state=$(timeout 120 nsenter -t "$LEADER" -a -- systemctl is-system-running --wait 2>&1)
   case $state in running | degraded) break ;; esac
   kill -0 "$NSPAWN" 2>/dev/null || break
