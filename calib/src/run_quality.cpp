@@ -139,6 +139,14 @@ std::string describe_outlier(const Run& run, const ImuOutlier& o) {
   return "imu.csv:" + std::to_string(run.imu_line(o.index)) + ": " + o.what;
 }
 
+std::vector<std::string> describe_outliers(const Run& run,
+                                           const std::vector<ImuOutlier>& outliers) {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < outliers.size() && i < kOutliersListed; ++i)
+    out.push_back(describe_outlier(run, outliers[i]));
+  return out;
+}
+
 void replace_imu_outliers(Run& run, const std::vector<ImuOutlier>& outliers) {
   std::vector<bool> bad(run.imu.size(), false);
   for (const auto& o : outliers) bad[o.index] = true;

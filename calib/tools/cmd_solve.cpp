@@ -34,9 +34,6 @@ struct SolveArgs {
   bool force = false;
 };
 
-/// At most this many outliers are printed and kept in calibration.json.
-constexpr size_t kOutliersListed = 20;
-
 int cmd_solve(const SolveArgs& a) {
   std::optional<rig::ParamVec> truth;
   if (!a.truth.empty()) truth = rig::read_calibration(a.truth).parameters.k;
@@ -51,14 +48,13 @@ int cmd_solve(const SolveArgs& a) {
   const std::vector<rig::ImuOutlier> outliers = rig::find_imu_outliers(run);
   if (!outliers.empty()) {
     nlohmann::json listed = nlohmann::json::array();
-    for (size_t i = 0; i < outliers.size() && i < kOutliersListed; ++i) {
-      const std::string d = rig::describe_outlier(run, outliers[i]);
+    for (const std::string& d : rig::describe_outliers(run, outliers)) {
       std::fprintf(stderr, "rigcal: outlier: %s\n", d.c_str());
       listed.push_back(d);
     }
-    if (outliers.size() > kOutliersListed)
+    if (outliers.size() > rig::kOutliersListed)
       std::fprintf(stderr, "rigcal: ... and %zu more outliers\n",
-                   outliers.size() - kOutliersListed);
+                   outliers.size() - rig::kOutliersListed);
     const std::string what = std::to_string(outliers.size()) + " outlier IMU sample(s)";
     if (!a.force) {
       std::fprintf(stderr,

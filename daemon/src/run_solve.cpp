@@ -97,10 +97,11 @@ json solve_run_directory(const fs::path& dir, const std::string& id) {
     // too high leave the recording but write no calibration.
     std::vector<std::string> problems;
     const std::vector<ImuOutlier> outliers = find_imu_outliers(run);
-    for (size_t i = 0; i < outliers.size() && i < 20; ++i)
-      problems.push_back("outlier: " + describe_outlier(run, outliers[i]));
-    if (outliers.size() > 20)
-      problems.push_back("... and " + std::to_string(outliers.size() - 20) + " more outliers");
+    for (const std::string& d : describe_outliers(run, outliers))
+      problems.push_back("outlier: " + d);
+    if (outliers.size() > kOutliersListed)
+      problems.push_back("... and " + std::to_string(outliers.size() - kOutliersListed) +
+                         " more outliers");
     const SystematicResult sys = solve_systematic(run, so);
     const double solve_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

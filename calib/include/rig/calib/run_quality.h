@@ -39,6 +39,13 @@ std::vector<ImuOutlier> find_imu_outliers(const Run& run, const OutlierOptions& 
 /// "imu.csv:LINE: what".
 std::string describe_outlier(const Run& run, const ImuOutlier& o);
 
+/// At most this many outliers are described (printed, kept in
+/// calibration.json or rigd's outcome.json); the rest are counted.
+inline constexpr size_t kOutliersListed = 20;
+
+/// describe_outlier() of the first kOutliersListed outliers.
+std::vector<std::string> describe_outliers(const Run& run, const std::vector<ImuOutlier>& outliers);
+
 /// Replaces each outlier's increments by its nearest good neighbours' mean
 /// rate times its interval (what `--force` solves with).
 void replace_imu_outliers(Run& run, const std::vector<ImuOutlier>& outliers);
