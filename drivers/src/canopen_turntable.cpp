@@ -28,10 +28,11 @@ constexpr uint16_t kCwEnabled = co::kCwEnableOperation;
 /// (CiA 301 / 402 error code classes).
 FaultCause cause_of_emcy(uint16_t code) {
   if (code == co::kEmcySoftwareLimit) return FaultCause::limit;
-  if (code == co::kEmcyHeartbeat) return FaultCause::link_lost;
+  // The drive's heartbeat consumer lost the master's: its communication
+  // watchdog (a drive the master lost is link_lost, see publish()).
+  if (code == co::kEmcyHeartbeat) return FaultCause::watchdog;
   if (code == 0x8611) return FaultCause::following_error;  // CiA 402: following error
   if (code == 0x5441) return FaultCause::estop;            // CiA 402: enable input (e-stop)
-  if (code == 0x8130) return FaultCause::link_lost;        // CiA 301: life guard / heartbeat
   const uint16_t cls = code & 0xF000;
   if (cls == 0x2000 || cls == 0x3000 || cls == 0x4000 || cls == 0x5000 || cls == 0x7000)
     return FaultCause::drive_fault;  // current, voltage, temperature, hardware, device

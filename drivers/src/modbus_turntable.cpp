@@ -62,8 +62,8 @@ FaultCause cause_of(uint16_t code, bool limit) {
       return FaultCause::drive_fault;
     case mb::kFaultFollowingError:
       return FaultCause::following_error;
-    default:
-      return FaultCause::other;
+    default:  // a vendor fault: a limit when the table says one is active
+      return limit ? FaultCause::limit : FaultCause::other;
   }
 }
 

@@ -32,3 +32,10 @@ target_link_libraries(turntable_worker_tests PRIVATE rig_drivers rig_sim_serve)
 # the other core busy: a measurement program (run by hand), not a test.
 add_executable(turntable_stop_latency turntable_stop_latency.cpp)
 target_link_libraries(turntable_stop_latency PRIVATE rig_drivers rig_sim_serve)
+
+# One conformance suite for every registered turntable driver, each against
+# its emulator: the cases (turntable_conformance_test.cpp) and one rig per
+# protocol (conformance_<protocol>.cpp, picked up here by name).
+file(GLOB conformance_rigs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/conformance_*.cpp)
+rig_add_gtest(turntable_conformance_tests turntable_conformance_test.cpp ${conformance_rigs})
+target_link_libraries(turntable_conformance_tests PRIVATE rig_drivers rig_sim_serve)

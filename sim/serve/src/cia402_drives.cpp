@@ -159,7 +159,9 @@ struct Cia402Drives::Impl {
   // ---- faults -----------------------------------------------------------------------
   void fault(Drive& x, uint16_t code) {
     if (x.ds == DriveState::fault) return;
-    table.turntable().inject_fault(x.axis, code);
+    // A fault of the table's own (e-stop, soft limit) keeps its code, so
+    // that a fault reset clears it the table's way.
+    if (!table.turntable().status(x.axis).fault) table.turntable().inject_fault(x.axis, code);
     x.ds = DriveState::fault;
     x.error_code = code;
     x.sp_ack = false;

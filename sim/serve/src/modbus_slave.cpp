@@ -222,6 +222,23 @@ struct ModbusSlave::Impl {
     return 0;
   }
 
+  /// A write request touching the block of an axis muted by mute_axis().
+  bool writes_muted_axis(const uint8_t* req, int hdr) const {
+    const unsigned muted = self.muted_axes_.load();
+    const int fc = req[hdr];
+    if (!muted ||
+        (fc != MODBUS_FC_WRITE_SINGLE_REGISTER && fc != MODBUS_FC_WRITE_MULTIPLE_REGISTERS))
+      return false;
+    const int addr = req[hdr + 1] << 8 | req[hdr + 2];
+    const int count =
+        fc == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ? req[hdr + 3] << 8 | req[hdr + 4] : 1;
+    for (int a = 0; a < 3; ++a)
+      if ((muted & (1u << a)) && addr < mb::axis_base(a) + mb::kAxisBlockSize &&
+          addr + count > mb::axis_base(a))
+        return true;
+    return false;
+  }
+
   /// Answers one received request.
   void answer(const uint8_t* req, int len) {
     self.requests_++;
@@ -231,6 +248,7 @@ struct ModbusSlave::Impl {
     }
     const int hdr = modbus_get_header_length(ctx);
     const int fc = req[hdr];
+    if (writes_muted_axis(req, hdr)) return;
     refresh_map();
     int exc = 0;
     if (fc == MODBUS_FC_READ_HOLDING_REGISTERS) {

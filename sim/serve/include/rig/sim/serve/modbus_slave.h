@@ -40,6 +40,9 @@ class ModbusSlave {
   /// For tests: the slave stops serving for `ms` (as under SIGSTOP), then
   /// answers every request that queued up meanwhile, late.
   void stall_for(int ms) { stall_ms_.store(ms); }
+  /// For tests: requests that write the block of `axis` (0..2) go
+  /// unanswered from now on, as from a drive that stopped answering.
+  void mute_axis(int axis) { muted_axes_.fetch_or(1u << axis); }
 
  private:
   struct Impl;
@@ -47,6 +50,7 @@ class ModbusSlave {
   std::atomic<uint64_t> requests_{0}, exceptions_{0};
   std::atomic<int> drop_{0};
   std::atomic<int> stall_ms_{0};
+  std::atomic<unsigned> muted_axes_{0};
 };
 
 }  // namespace rig::sim::serve
