@@ -37,7 +37,8 @@ std::string text_of(const TurntableState& s) {
   std::ostringstream o;
   o << "connected " << s.connected << " estop " << s.estop << " interlock_closed "
     << s.interlock_closed << " watchdog_lapsed " << s.watchdog_lapsed << " polls " << s.polls
-    << " reconnects " << s.reconnects << " last_error \"" << s.last_error << "\"";
+    << " errors " << s.errors << " reconnects " << s.reconnects << " last_error \"" << s.last_error
+    << "\"";
   for (Axis a : kAxes) {
     const AxisState& x = s[a];
     o << "; " << axis_name(a) << ": mode " << static_cast<int>(x.mode) << " angle "
@@ -95,6 +96,11 @@ class Conformance : public ::testing::TestWithParam<std::string> {
     return wait_for([&] { return pred(tt_->state()); }, limit);
   }
   std::string state_text() { return text_of(tt_->state()); }
+  /// Turns the outer axis at 10 deg/s; true once the state shows it moving.
+  bool outer_turning() {
+    return rate(Axis::outer, 10 * kDeg).empty() &&
+           state_becomes([](const TurntableState& s) { return s[Axis::outer].moving; });
+  }
 
   /// The table-side fault `cause` on `a` (raised, reported as `raw` by the
   /// table) reaches the state as that cause with the raw code and a text;
@@ -265,9 +271,7 @@ TEST_P(Conformance, StopPreemptsACommandWaitingOnAnAxisThatDoesNotAnswer) {
 //       commands are refused; AND WHEN released, clear_faults clears it and
 //       commands work again
 TEST_P(Conformance, EstopFromTheTableFaultsEveryAxisUntilReleasedAndCleared) {
-  ASSERT_EQ(rate(Axis::outer, 10 * kDeg), "");
-  ASSERT_TRUE(state_becomes([](const TurntableState& s) { return s[Axis::outer].moving; }))
-      << state_text();
+  ASSERT_TRUE(outer_turning()) << state_text();
   SKIP_UNLESS_DONE(rig_->estop(true));
   const bool flags = rig_->has_table_flags();
   ASSERT_TRUE(state_becomes([&](const TurntableState& s) {
@@ -296,9 +300,7 @@ TEST_P(Conformance, EstopFromTheTableFaultsEveryAxisUntilReleasedAndCleared) {
 //       axes stop, commands are refused; AND WHEN it closes, clear_faults
 //       clears it and commands work again
 TEST_P(Conformance, InterlockOpenedFromTheTableFaultsEveryAxisUntilClosedAndCleared) {
-  ASSERT_EQ(rate(Axis::outer, 10 * kDeg), "");
-  ASSERT_TRUE(state_becomes([](const TurntableState& s) { return s[Axis::outer].moving; }))
-      << state_text();
+  ASSERT_TRUE(outer_turning()) << state_text();
   SKIP_UNLESS_DONE(rig_->interlock(false));
   const bool flags = rig_->has_table_flags();
   ASSERT_TRUE(state_becomes([&](const TurntableState& s) {
