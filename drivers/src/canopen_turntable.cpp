@@ -243,7 +243,7 @@ struct CanopenTurntable::Protocol final : TurntableProtocol {
     try {
       bus = open_can(spec.can);
     } catch (const DriverError& e) {
-      throw LinkError(e.what());
+      throw LinkError(what + ": " + e.what());  // the bus' message names the bus only
     }
     MasterEvents ev;
     ev.emcy = [this](int i, const co::Emcy& e) { on_emcy(i, e); };

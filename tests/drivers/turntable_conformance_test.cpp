@@ -16,6 +16,7 @@
 
 #include "conformance_rig.h"
 #include "rig/calib/units.h"
+#include "rig/drivers/error.h"
 #include "rig/drivers/turntable_registry.h"
 #include "test_util.h"
 
@@ -149,6 +150,24 @@ TEST_P(Conformance, ConnectsAndIdentifies) {
     EXPECT_NEAR(s[a].angle_rad, rig_->truth(a).angle_rad, 10 * kArcsec) << axis_name(a);
     EXPECT_FALSE(s[a].moving) << axis_name(a);
   }
+}
+
+// GIVEN a table whose link is down WHEN a new driver connects THEN connect()
+//       gives up after its bounded attempts with a DriverError naming the
+//       transport, and commands fail "not connected" at once
+TEST_P(Conformance, ConnectToATableThatIsNotThereFailsClearly) {
+  SKIP_UNLESS_DONE(rig_->drop_link());
+  auto other = open_turntable(rig_->spec(), rig_->settings());
+  const auto t0 = Clock::now();
+  try {
+    other->connect();
+    FAIL() << "connected to a table whose link is down";
+  } catch (const DriverError& e) {
+    EXPECT_NE(std::string(e.what()).find(other->describe()), std::string::npos) << e.what();
+  }
+  EXPECT_LT(Clock::now() - t0, 10s);
+  const std::string err = run([&](Completion c) { other->command_rate(Axis::outer, 1 * kDeg, c); });
+  EXPECT_NE(err.find("not connected"), std::string::npos) << err;
 }
 
 // GIVEN a connected table WHEN the outer axis moves to 30 deg and the middle
