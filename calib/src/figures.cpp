@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string_view>
 
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 
 namespace rig::calib {
 namespace {

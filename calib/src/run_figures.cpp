@@ -3,10 +3,10 @@
 
 #include <algorithm>
 
+#include "rig/base/units.h"
 #include "rig/calib/navigator.h"
 #include "rig/calib/step_observation.h"
 #include "rig/calib/systematic_solver.h"
-#include "rig/calib/units.h"
 
 namespace rig::calib {
 

@@ -13,8 +13,8 @@
 #include "commands.h"
 #include "figures.h"
 #include "paper_reference.h"
-#include "rig/sim/montecarlo.h"
 #include "rig/sim/scenario.h"
+#include "rig/studies/montecarlo.h"
 #include "study_util.h"
 
 namespace rig::rigcal {
@@ -30,7 +30,7 @@ struct MonteCarloArgs {
   bool quiet = false;
 };
 
-nlohmann::json stats_json(const rig::sim::ErrorStats& st) {
+nlohmann::json stats_json(const rig::studies::ErrorStats& st) {
   nlohmann::json j = nlohmann::json::object();
   for (int i = 0; i < kNumParams; ++i)
     j[std::string(kParamNames[i])] = {
@@ -38,7 +38,7 @@ nlohmann::json stats_json(const rig::sim::ErrorStats& st) {
   return j;
 }
 
-void print_table(const rig::sim::MonteCarloResult& r, int runs, bool with_paper) {
+void print_table(const rig::studies::MonteCarloResult& r, int runs, bool with_paper) {
   const ParamVec t3 = paper::table3_rms();
   std::printf("%d runs, errors = estimate - truth; sigma = mean predicted 1-sigma\n", runs);
   std::printf("%-5s %-6s |%10s%10s%10s%8s%10s |%10s%10s%10s%8s\n", "", "", "systematic", "", "", "",
@@ -58,7 +58,7 @@ void print_table(const rig::sim::MonteCarloResult& r, int runs, bool with_paper)
   }
 }
 
-void write_csv(const std::filesystem::path& file, const rig::sim::MonteCarloResult& r) {
+void write_csv(const std::filesystem::path& file, const rig::studies::MonteCarloResult& r) {
   std::ofstream out(file);
   out.precision(10);
   out << "run,seed,sys_converged,sys_iterations,sys_residual_sigma_mps2";
@@ -77,7 +77,7 @@ void write_csv(const std::filesystem::path& file, const rig::sim::MonteCarloResu
   if (!out.flush()) throw InputError("cannot write " + file.string());
 }
 
-void write_histograms(const std::filesystem::path& png, const rig::sim::MonteCarloResult& r,
+void write_histograms(const std::filesystem::path& png, const rig::studies::MonteCarloResult& r,
                       bool separated, const std::string& scenario) {
   Figure fig;
   fig.title = std::string(separated ? "Separated" : "Systematic") + " calibration errors over " +
@@ -105,12 +105,12 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   const rig::sim::Scenario& s = setup.scenario;
   const auto& dir = setup.dir;
   ProgressBar bar(!a.quiet, "montecarlo");
-  rig::sim::MonteCarloOptions opt;
+  rig::studies::MonteCarloOptions opt;
   opt.runs = a.runs;
   opt.jobs = a.jobs;
   opt.seed = a.seed;
   opt.progress = [&bar](int done, int total) { bar.update(done, total); };
-  const rig::sim::MonteCarloResult r = rig::sim::run_monte_carlo(s, opt);
+  const rig::studies::MonteCarloResult r = rig::studies::run_monte_carlo(s, opt);
   print_table(r, a.runs, a.scenario == "paper");
   int not_converged = 0;
   for (const auto& run : r.runs) not_converged += run.sys_converged ? 0 : 1;

@@ -19,10 +19,10 @@
 #include "commands.h"
 #include "figures.h"
 #include "paper_reference.h"
-#include "rig/calib/navtest.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/static_imu.h"
+#include "rig/studies/navtest.h"
 #include "study_util.h"
 
 namespace rig::rigcal {

@@ -52,7 +52,7 @@ double paper_eq42(int i) {
 
 int cmd_plan(const PlanArgs& a) {
   rig::sim::Scenario s = rig::sim::paper_scenario();
-  if (a.plan != "equal-interval") s.plan = rig::calib::read_plan_file(a.plan);
+  if (a.plan != "equal-interval") s.plan = rig::read_plan_file(a.plan);
   s.errors = rig::ImuErrors{};
   s.noise = rig::sim::ImuNoise{};
   s.stop_error_sigma_rad = 0;

@@ -10,10 +10,10 @@
 
 #include "commands.h"
 #include "rig/calib/report.h"
-#include "rig/calib/run_format.h"
 #include "rig/calib/run_quality.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::rigcal {
 namespace {

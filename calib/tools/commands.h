@@ -4,7 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 
-#include "rig/calib/cli_util.h"
+#include "rig/base/cli_util.h"
 
 namespace rig::rigcal {
 

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/units.h"
+#include "rig/base/imu_errors.h"
+#include "rig/base/units.h"
 
 namespace rig::rigcal::paper {
 

@@ -1,7 +1,7 @@
 // rigcal: offline calibration of recorded rig-run/1 runs. Each subcommand
 // lives in its own cmd_*.cpp.
 #include "commands.h"
-#include "rig/calib/cli_util.h"
+#include "rig/base/cli_util.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"rigcal: offline calibration of recorded rig-run/1 runs", "rigcal"};

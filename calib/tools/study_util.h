@@ -11,8 +11,8 @@
 #include <string>
 
 #include "figures.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/imu_errors.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/scenario.h"
 
 namespace rig::rigcal {

@@ -7,7 +7,9 @@
 #include <set>
 #include <sstream>
 
-#include "rig/calib/run_format.h"
+#include "rig/base/host_port.h"
+#include "rig/base/input_error.h"
+#include "rig/base/toml_section.h"
 #include "rig/daemon/plan_store.h"
 #include "rig/daemon/tls.h"
 #include "rig/drivers/transport_spec.h"
@@ -17,75 +19,22 @@ namespace rig::daemon {
 
 namespace {
 
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
+/// rigd.toml's sections are read by the one strict TOML reader; these
+/// keep a key's default when it is absent.
+TomlSection section(const toml::table& root, const char* name, const std::string& where) {
+  return TomlSection(root.get_as<toml::table>(name), where, name, KeyNames::bracketed);
 }
-
-/// Reads one table, refusing keys it does not know.
-class Section {
- public:
-  Section(const toml::table* t, std::string name, std::string where)
-      : t_(t), name_(std::move(name)), where_(std::move(where)) {}
-
-  std::string key_name(const std::string& k) const { return "[" + name_ + "] " + k; }
-  [[noreturn]] void fail(const std::string& k, const std::string& fix) const {
-    throw InputError(where_ + ": " + key_name(k) + ": " + fix);
-  }
-
-  void str(const std::string& k, std::string& out) {
-    known_.push_back(k);
-    if (!t_) return;
-    const auto* n = t_->get(k);
-    if (!n) return;
-    if (!n->is_string()) fail(k, "must be a string (in double quotes)");
-    out = n->value<std::string>().value();
-  }
-  void flag(const std::string& k, bool& out) {
-    known_.push_back(k);
-    if (!t_) return;
-    const auto* n = t_->get(k);
-    if (!n) return;
-    if (!n->is_boolean()) fail(k, "must be true or false");
-    out = n->as_boolean()->get();
-  }
-  /// A number > lo (or >= lo when `inclusive`) and <= hi.
-  void num(const std::string& k, double& out, double lo, double hi, bool inclusive,
-           const std::string& unit) {
-    known_.push_back(k);
-    if (!t_) return;
-    const auto* n = t_->get(k);
-    if (!n) return;
-    if (!n->is_number())
-      fail(k, "must be a number" + (unit.empty() ? std::string() : " (" + unit + ")"));
-    const auto d = n->value<double>();
-    if (!d) fail(k, "is not representable as a number; use a value in range");
-    const double v = *d;
-    const bool ok = std::isfinite(v) && (inclusive ? v >= lo : v > lo) && v <= hi;
-    if (!ok) {
-      std::ostringstream m;
-      m << "= " << v << " is out of range; use a value " << (inclusive ? ">= " : "> ") << lo
-        << " and <= " << hi << (unit.empty() ? "" : " " + unit);
-      fail(k, m.str());
-    }
-    out = v;
-  }
-  void finish() const {
-    if (!t_) return;
-    for (const auto& [k, v] : *t_) {
-      const std::string key(k.str());
-      if (std::find(known_.begin(), known_.end(), key) == known_.end())
-        throw InputError(where_ + ":" + std::to_string(v.source().begin.line) + ": " +
-                         key_name(key) + " is not a rigd setting; known keys are " + join(known_));
-    }
-  }
-
- private:
-  const toml::table* t_;
-  std::string name_, where_;
-  std::vector<std::string> known_;
-};
+void str(TomlSection& s, const std::string& k, std::string& out) {
+  if (auto v = s.string(k)) out = *v;
+}
+void flag(TomlSection& s, const std::string& k, bool& out) {
+  if (auto v = s.boolean(k)) out = *v;
+}
+/// A number > lo (or >= lo when `inclusive`) and <= hi.
+void num(TomlSection& s, const std::string& k, double& out, double lo, double hi, bool inclusive,
+         const std::string& unit) {
+  if (auto v = s.number_in(k, lo, hi, unit, inclusive)) out = *v;
+}
 
 }  // namespace
 
@@ -99,31 +48,8 @@ Site Config::site() const {
   return s;
 }
 
-void split_host_port(const std::string& s, const std::string& what, std::string& host,
-                     unsigned short& port) {
-  const auto bad = [&] {
-    throw InputError(what + " \"" + s + "\": use HOST:PORT, e.g. 127.0.0.1:7700 or [::1]:7700");
-  };
-  const auto colon = s.rfind(':');
-  if (colon == std::string::npos || colon == 0 || colon + 1 == s.size()) bad();
-  host = s.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
-    host = host.substr(1, host.size() - 2);
-  const std::string p = s.substr(colon + 1);
-  if (p.find_first_not_of("0123456789") != std::string::npos || p.size() > 5) bad();
-  const long v = std::stol(p);
-  if (v > 65535) bad();
-  port = static_cast<unsigned short>(v);
-}
-
 Config parse_config(const std::string& text, const std::string& where) {
-  toml::table root;
-  try {
-    root = toml::parse(text, where);
-  } catch (const toml::parse_error& e) {
-    throw InputError(where + ":" + std::to_string(e.source().begin.line) + ": " +
-                     std::string(e.description()) + "; fix the TOML syntax");
-  }
+  const toml::table root = parse_toml(text, where);
   Config c;
   c.file = where;
   static const std::set<std::string> tables = {"rig", "site", "plan", "storage", "control", "log"};
@@ -134,59 +60,58 @@ Config parse_config(const std::string& text, const std::string& where) {
                        "\" is not a rigd section; use [rig], [site], [plan], [storage], "
                        "[control] or [log]");
   }
-  const auto tab = [&](const char* n) { return root.get_as<toml::table>(n); };
-
   {
-    Section s(tab("rig"), "rig", where);
-    s.str("turntable", c.turntable);
-    s.str("imu", c.imu);
-    s.str("gpio", c.gpio);
-    s.num("imu_rate_hz", c.imu_rate_hz, 0.0, 10000.0, false, "Hz");
-    s.num("imu_timeout_s", c.imu_timeout_s, 0.0, 60.0, false, "s");
-    s.num("table_poll_s", c.table_poll_s, 0.0, 1.0, false, "s");
-    s.num("table_rate_hz", c.table_rate_hz, 10.0, 1000.0, true, "Hz");
-    s.num("preflight_s", c.preflight_s, 0.0, 600.0, false, "s");
-    s.num("connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
+    TomlSection s = section(root, "rig", where);
+    str(s, "turntable", c.turntable);
+    str(s, "imu", c.imu);
+    str(s, "gpio", c.gpio);
+    num(s, "imu_rate_hz", c.imu_rate_hz, 0.0, 10000.0, false, "Hz");
+    num(s, "imu_timeout_s", c.imu_timeout_s, 0.0, 60.0, false, "s");
+    num(s, "table_poll_s", c.table_poll_s, 0.0, 1.0, false, "s");
+    num(s, "table_rate_hz", c.table_rate_hz, 10.0, 1000.0, true, "Hz");
+    num(s, "preflight_s", c.preflight_s, 0.0, 600.0, false, "s");
+    num(s, "connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
     s.finish();
     try {
       drivers::check_turntable_spec(c.turntable);
     } catch (const InputError& e) {
-      s.fail("turntable", e.what());
+      s.fail("turntable", std::string("is invalid: ") + e.what());
     }
     try {
       drivers::parse_can_spec(c.imu);
     } catch (const InputError& e) {
-      s.fail("imu", e.what());
+      s.fail("imu", std::string("is invalid: ") + e.what());
     }
     try {
       drivers::parse_gpio_spec(c.gpio);
     } catch (const InputError& e) {
-      s.fail("gpio", e.what());
+      s.fail("gpio", std::string("is invalid: ") + e.what());
     }
   }
   {
-    Section s(tab("site"), "site", where);
-    s.num("latitude_deg", c.latitude_deg, -89.0, 89.0, true, "deg (poles excluded)");
-    s.num("height_m", c.height_m, -1000.0, 10000.0, true, "m");
-    s.num("gravity_mps2", c.gravity_mps2, 9.7, 9.9, true, "m/s^2 (omit for WGS-84 normal gravity)");
-    s.num("earth_rate_dph", c.earth_rate_dph, 14.0, 16.0, true, "deg/h (omit for WGS-84)");
-    s.num("base_azimuth_deg", c.base_azimuth_deg, -360.0, 360.0, true, "deg");
+    TomlSection s = section(root, "site", where);
+    num(s, "latitude_deg", c.latitude_deg, -89.0, 89.0, true, "deg (poles excluded)");
+    num(s, "height_m", c.height_m, -1000.0, 10000.0, true, "m");
+    num(s, "gravity_mps2", c.gravity_mps2, 9.7, 9.9, true,
+        "m/s^2 (omit for WGS-84 normal gravity)");
+    num(s, "earth_rate_dph", c.earth_rate_dph, 14.0, 16.0, true, "deg/h (omit for WGS-84)");
+    num(s, "base_azimuth_deg", c.base_azimuth_deg, -360.0, 360.0, true, "deg");
     s.finish();
   }
   {
-    Section s(tab("plan"), "plan", where);
+    TomlSection s = section(root, "plan", where);
     PlanConfig& p = c.plan;
     std::string plan_dir = c.plan_dir.string();
-    s.str("name", p.name);
-    s.str("dir", plan_dir);
-    s.num("align_s", p.align_s, 0.0, 86400.0, false, "s");
-    s.num("dwell_s", p.dwell_s, 0.0, 86400.0, false, "s");
+    str(s, "name", p.name);
+    str(s, "dir", plan_dir);
+    num(s, "align_s", p.align_s, 0.0, 86400.0, false, "s");
+    num(s, "dwell_s", p.dwell_s, 0.0, 86400.0, false, "s");
     double rate = p.rate_radps / kDeg, accel = p.accel_radps2 / kDeg,
            move = p.move_rate_radps / kDeg;
-    s.num("rate_dps", rate, 0.0, 100.0, false, "deg/s");
-    s.num("accel_dps2", accel, 0.0, 1000.0, false, "deg/s^2");
-    s.num("move_rate_dps", move, 0.0, 100.0, false, "deg/s");
-    s.num("settle_s", p.settle_s, 0.0, 600.0, true, "s");
+    num(s, "rate_dps", rate, 0.0, 100.0, false, "deg/s");
+    num(s, "accel_dps2", accel, 0.0, 1000.0, false, "deg/s^2");
+    num(s, "move_rate_dps", move, 0.0, 100.0, false, "deg/s");
+    num(s, "settle_s", p.settle_s, 0.0, 600.0, true, "s");
     s.finish();
     p.rate_radps = rate * kDeg;
     p.accel_radps2 = accel * kDeg;
@@ -198,59 +123,61 @@ Config parse_config(const std::string& text, const std::string& where) {
     try {
       load_plan(c.plan_dir, p.name);
     } catch (const InputError& e) {
-      s.fail("name", std::string(e.what()) + "; fix the name, [plan] dir or the plan file");
+      s.fail("name", std::string("is invalid: ") + e.what() +
+                         "; fix the name, [plan] dir or the plan file");
     }
   }
   {
-    Section s(tab("storage"), "storage", where);
+    TomlSection s = section(root, "storage", where);
     std::string dir = c.storage_dir.string();
-    s.str("dir", dir);
+    str(s, "dir", dir);
     s.finish();
     if (dir.empty()) s.fail("dir", "must name a directory for the recorded runs");
     c.storage_dir = dir;
   }
   {
-    Section s(tab("control"), "control", where);
+    TomlSection s = section(root, "control", where);
     std::string token_file, tls_cert, tls_key;
-    s.str("unix", c.unix_socket);
-    s.str("tcp", c.tcp);
-    s.str("token_file", token_file);
-    s.str("tls_cert", tls_cert);
-    s.str("tls_key", tls_key);
-    s.flag("insecure", c.insecure);
-    s.num("idle_timeout_s", c.idle_timeout_s, 0.0, 86400.0, false, "s");
+    str(s, "unix", c.unix_socket);
+    str(s, "tcp", c.tcp);
+    str(s, "token_file", token_file);
+    str(s, "tls_cert", tls_cert);
+    str(s, "tls_key", tls_key);
+    flag(s, "insecure", c.insecure);
+    num(s, "idle_timeout_s", c.idle_timeout_s, 0.0, 86400.0, false, "s");
     s.finish();
     c.tls_cert = tls_cert;
     c.tls_key = tls_key;
     c.token_file = token_file;
     if (c.unix_socket.empty() && c.tcp.empty())
-      s.fail("unix", "both control listeners are off; set unix (a socket path) or tcp");
+      s.fail("unix", "and tcp are both off; set unix (a socket path) or tcp");
     if (c.unix_socket.size() >= 100)
-      s.fail("unix", "path is too long for a Unix socket (keep it under 100 characters)");
+      s.fail("unix", "is too long for a Unix socket path (keep it under 100 characters)");
     if (!c.tcp.empty()) {
-      std::string host;
-      unsigned short port = 0;
       try {
-        split_host_port(c.tcp, "tcp", host, port);
+        parse_host_port(c.tcp, "tcp", PortZero::any_free);
       } catch (const InputError& e) {
-        s.fail("tcp", e.what());
+        s.fail("tcp", std::string("is invalid: ") + e.what());
       }
       if (token_file.empty())
-        s.fail("token_file", "required when tcp is on: name a file holding the access token");
+        s.fail("token_file", "is required when tcp is on: name a file holding the access token");
       try {
         c.token = read_token_file(token_file, "[control] token_file");
       } catch (const InputError& e) {
         throw InputError(where + ": " + e.what());
       }
       if (c.token.size() < 8)
-        s.fail("token_file", "\"" + token_file + "\" holds no token of 8 characters or more");
+        s.fail("token_file",
+               "names \"" + token_file + "\", which holds no token of 8 characters or more");
       if (tls_cert.empty() != tls_key.empty())
-        s.fail(tls_cert.empty() ? "tls_cert" : "tls_key",
-               "tls_cert and tls_key go together: set both (PEM certificate and its key)");
+        s.fail(
+            tls_cert.empty() ? "tls_cert" : "tls_key",
+            "is missing: tls_cert and tls_key go together, set both (PEM certificate and its key)");
       if (tls_cert.empty() && !c.insecure)
-        s.fail("tcp",
-               "TCP without TLS sends the token in clear: set tls_cert and tls_key (PEM), or "
-               "insecure = true for plain TCP on a trusted network");
+        s.fail(
+            "tcp",
+            "is on without TLS, which sends the token in clear: set tls_cert and tls_key (PEM), or "
+            "insecure = true for plain TCP on a trusted network");
       if (!tls_cert.empty() && c.insecure)
         s.fail("insecure", "is true while tls_cert is set; remove one of them");
       if (!tls_cert.empty()) {
@@ -268,13 +195,14 @@ Config parse_config(const std::string& text, const std::string& where) {
     }
   }
   {
-    Section s(tab("log"), "log", where);
-    s.str("level", c.log_level);
+    TomlSection s = section(root, "log", where);
+    str(s, "level", c.log_level);
     s.finish();
     static const std::set<std::string> levels = {"trace", "debug", "info",
                                                  "warn",  "error", "critical"};
     if (!levels.count(c.log_level))
-      s.fail("level", "\"" + c.log_level + "\": use trace, debug, info, warn, error or critical");
+      s.fail("level", "= \"" + c.log_level +
+                          "\" is unknown; use trace, debug, info, warn, error or critical");
   }
   return c;
 }

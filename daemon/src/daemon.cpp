@@ -12,8 +12,7 @@
 #include <sstream>
 #include <thread>
 
-#include "rig/calib/plan.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/host_port.h"
 #include "rig/daemon/control_server.h"
 #include "rig/daemon/imu_stream.h"
 #include "rig/daemon/plan_store.h"
@@ -26,6 +25,8 @@
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/safety.h"
 #include "rig/drivers/turntable_registry.h"
+#include "rig/proto/plan.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 
@@ -97,9 +98,9 @@ struct Daemon::Impl {
       spdlog::info("control: listening on {}", cfg.unix_socket);
     }
     if (!cfg.tcp.empty()) {
-      std::string host;
-      unsigned short port = 0;
-      split_host_port(cfg.tcp, "[control] tcp", host, port);
+      const HostPort hp = parse_host_port(cfg.tcp, "[control] tcp", PortZero::any_free);
+      const std::string host = hp.host;
+      unsigned short port = hp.port;
       const bool tls = !cfg.tls_cert.empty();
       port =
           server.listen_tcp(host, port, tls ? make_server_tls(cfg.tls_cert, cfg.tls_key) : nullptr);
@@ -480,7 +481,7 @@ struct Daemon::Impl {
         return error_reply("bad_request", "option \"" + k + "\" has a bad value (" + v.dump() +
                                               "); numbers must be > 0, plan and label strings");
     }
-    if (timing.name == kBuiltinPlan) return begin_run(calib::equal_interval_plan(), timing, opts);
+    if (timing.name == kBuiltinPlan) return begin_run(equal_interval_plan(), timing, opts);
     if (const std::string p = plan_name_problem(timing.name); !p.empty())
       return error_reply("bad_plan", "plan \"" + timing.name + "\" " + p + "; give \"" +
                                          kBuiltinPlan +
@@ -489,7 +490,7 @@ struct Daemon::Impl {
     plan_loading = true;
     sess->defer();
     asio::post(plan_reader, [this, sess, timing, opts, dir = cfg.plan_dir] {
-      std::optional<calib::Plan> plan;
+      std::optional<Plan> plan;
       std::string error;
       try {
         plan = load_plan(dir, timing.name);
@@ -514,7 +515,7 @@ struct Daemon::Impl {
                                      "); abort it or wait for it to finish");
     return nullptr;
   }
-  json begin_run(calib::Plan plan, const PlanConfig& timing, const json& opts) {
+  json begin_run(Plan plan, const PlanConfig& timing, const json& opts) {
     if (json refused = start_refused(); !refused.is_null()) return refused;
     if (seq) seq->join();
     const std::string id = store.new_id();

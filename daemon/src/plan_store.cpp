@@ -7,7 +7,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 
@@ -37,13 +37,10 @@ std::string plan_name_problem(const std::string& name) {
   return "";
 }
 
-calib::Plan load_plan(const std::filesystem::path& dir, const std::string& name,
-                      std::size_t max_bytes) {
-  if (name == kBuiltinPlan) return calib::equal_interval_plan();
+Plan load_plan(const std::filesystem::path& dir, const std::string& name, std::size_t max_bytes) {
+  if (name == kBuiltinPlan) return equal_interval_plan();
   const std::string who = "plan \"" + name + "\"";
-  const auto fail = [&](const std::string& why) -> calib::Plan {
-    throw InputError(who + ": " + why);
-  };
+  const auto fail = [&](const std::string& why) -> Plan { throw InputError(who + ": " + why); };
   if (const std::string p = plan_name_problem(name); !p.empty())
     return fail(p + "; give \"" + std::string(kBuiltinPlan) +
                 "\" or the name of a plan file in the plan directory ([plan] dir)");
@@ -78,7 +75,7 @@ calib::Plan load_plan(const std::filesystem::path& dir, const std::string& name,
   if (got > max_bytes)
     return fail(file.string() + " grew past " + std::to_string(max_bytes) + " bytes while read");
   text.resize(got);
-  return calib::parse_plan_text(text, who);
+  return parse_plan_text(text, who);
 }
 
 }  // namespace rig::daemon

@@ -6,10 +6,10 @@
 #include "rig/calib/figures.h"
 #include "rig/calib/report.h"
 #include "rig/calib/run_figures.h"
-#include "rig/calib/run_format.h"
 #include "rig/calib/run_quality.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 

@@ -4,7 +4,7 @@
 #include <ctime>
 #include <fstream>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 

@@ -8,10 +8,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "rig/calib/run_format.h"
 #include "rig/daemon/run_solve.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/version.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 
@@ -48,7 +48,7 @@ long resident_kb() {
   return rss * (::sysconf(_SC_PAGESIZE) / 1024);
 }
 
-std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& timing) {
+std::vector<PlannedStep> plan_steps(const Plan& plan, const PlanConfig& timing) {
   std::vector<PlannedStep> out;
   for (size_t p = 0; p < plan.positions.size(); ++p) {
     bool first = true;
@@ -67,9 +67,8 @@ std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& t
   return out;
 }
 
-Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg,
-                     calib::Plan plan, PlanConfig timing, std::string id, fs::path dir,
-                     std::function<void()> on_end)
+Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, Plan plan,
+                     PlanConfig timing, std::string id, fs::path dir, std::function<void()> on_end)
     : io_(io),
       rig_(rig),
       cfg_(cfg),

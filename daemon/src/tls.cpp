@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 

@@ -18,8 +18,9 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "rig/calib/cli_util.h"
-#include "rig/calib/imu_errors.h"
+#include "rig/base/cli_util.h"
+#include "rig/base/host_port.h"
+#include "rig/base/imu_errors.h"
 #include "rig/calib/report.h"
 #include "rig/daemon/config.h"
 #include "rig/daemon/tls.h"
@@ -40,9 +41,9 @@ class Client {
   Client(const std::string& socket_path, const std::string& tcp, const std::string& token,
          const std::string& tls_ca) {
     if (!tcp.empty()) {
-      std::string host;
-      unsigned short port = 0;
-      rig::daemon::split_host_port(tcp, "--tcp", host, port);
+      const rig::HostPort hp = rig::parse_host_port(tcp, "--tcp");
+      const std::string host = hp.host;
+      const unsigned short port = hp.port;
       asio::ip::tcp::socket s(io_);
       asio::ip::tcp::resolver res(io_);
       try {

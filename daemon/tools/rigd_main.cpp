@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <memory>
 
-#include "rig/calib/cli_util.h"
+#include "rig/base/cli_util.h"
 #include "rig/daemon/config.h"
 #include "rig/daemon/daemon.h"
 #include "rig/daemon/version.h"

@@ -1,7 +1,7 @@
 // The canopen turntable's transport string (canopen_turntable.h).
 #include <charconv>
 
-#include "rig/calib/run_format.h"  // rig::InputError
+#include "rig/base/input_error.h"
 #include "rig/drivers/canopen_turntable.h"
 
 namespace rig::drivers {

@@ -11,7 +11,7 @@
 #include <mutex>
 
 #include "canopen_master.h"
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/error.h"
 

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "net_util.h"
+#include "rig/base/host_port.h"
 #include "rig/drivers/error.h"
 #include "rig/proto/gpio_tcp.h"
 
@@ -36,8 +37,7 @@ class SimGpioLines final : public GpioLines {
   SimGpioLines(std::string host, uint16_t port)
       : host_(std::move(host)),
         port_(port),
-        addr_((host_.find(':') != std::string::npos ? "[" + host_ + "]" : host_) + ":" +
-              std::to_string(port_)),
+        addr_(to_string(HostPort{host_, port_})),
         what_("GPIO \"sim:" + addr_ + "\"") {
     std::string buf;
     fd_ = connect_and_greet(buf);  // throws: the caller sees the address

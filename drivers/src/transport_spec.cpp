@@ -1,9 +1,11 @@
 #include "rig/drivers/transport_spec.h"
 
+#include <algorithm>
 #include <charconv>
 #include <vector>
 
-#include "rig/calib/run_format.h"  // rig::InputError
+#include "rig/base/host_port.h"
+#include "rig/base/input_error.h"
 
 namespace rig::drivers {
 namespace {
@@ -32,17 +34,13 @@ bool parse_int(std::string_view t, long& v) {
   return ec == std::errc() && p == t.data() + t.size();
 }
 
-uint16_t parse_port(std::string_view what, std::string_view s, std::string_view t,
-                    std::string_view form) {
-  long v = 0;
-  if (!parse_int(t, v) || v < 1 || v > 65535)
-    fail(what, s, "port \"" + std::string(t) + "\" is not a number in 1..65535", form);
-  return static_cast<uint16_t>(v);
-}
-
-void need_host(std::string_view what, std::string_view s, std::string_view h,
-               std::string_view form) {
-  if (h.empty()) fail(what, s, "the host is empty", form);
+/// The HOST:PORT of a transport string, in that string's message form.
+HostPort host_port(std::string_view what, std::string_view s, std::string_view hp,
+                   std::string_view form) {
+  std::string why;
+  const auto r = try_parse_host_port(hp, why);
+  if (!r) fail(what, s, why, form);
+  return *r;
 }
 
 constexpr std::string_view kTcpForm = "modbus-tcp:HOST:PORT (e.g. modbus-tcp:127.0.0.1:1502)";
@@ -63,12 +61,11 @@ constexpr std::string_view kGpioForm =
 
 TurntableSpec parse_turntable_spec(std::string_view s) {
   constexpr std::string_view what = "turntable transport";
-  const auto f = split(s, ':');
-  if (f[0] == "modbus-tcp") {
-    if (f.size() != 3) fail(what, s, "wrong number of fields", kTcpForm);
-    need_host(what, s, f[1], kTcpForm);
-    return ModbusTcpSpec{std::string(f[1]), parse_port(what, s, f[2], kTcpForm)};
+  if (s == "modbus-tcp" || s.starts_with("modbus-tcp:")) {
+    const HostPort hp = host_port(what, s, s.substr(std::min<size_t>(11, s.size())), kTcpForm);
+    return ModbusTcpSpec{hp.host, hp.port};
   }
+  const auto f = split(s, ':');
   if (f[0] == "modbus-rtu") {
     if (f.size() != 4) fail(what, s, "wrong number of fields", kRtuForm);
     ModbusRtuSpec r;
@@ -113,12 +110,23 @@ CanSpec parse_can_spec(std::string_view s, std::string* rest) {
     return SocketCanSpec{std::string(f[1])};
   }
   if (f[0] == "socketcand") {
-    take(4);
-    need_host(what, s, f[1], kCanForm);
-    const uint16_t port = parse_port(what, s, f[2], kCanForm);
-    if (f[3].empty() || f[3].size() > 16)
+    // socketcand:HOST:PORT:BUS[:REST], HOST perhaps "[V6]".
+    const std::string_view body = s.substr(std::min<size_t>(11, s.size()));
+    const size_t n = host_port_length(body);
+    if (n == body.size()) fail(what, s, "too few fields", kCanForm);
+    const HostPort hp = host_port(what, s, body.substr(0, n), kCanForm);
+    const std::string_view after = body.substr(n + 1);
+    const size_t c = after.find(':');
+    const std::string_view bus = after.substr(0, c);
+    if (c != std::string_view::npos) {
+      if (!rest) fail(what, s, "too many fields", kCanForm);
+      *rest = std::string(after.substr(c + 1));
+    } else if (rest) {
+      rest->clear();
+    }
+    if (bus.empty() || bus.size() > 16)
       fail(what, s, "bus name must be 1..16 characters", kCanForm);
-    return SocketcandSpec{std::string(f[1]), port, std::string(f[3])};
+    return SocketcandSpec{hp.host, hp.port, std::string(bus)};
   }
   if (f[0] == "virtual") {
     take(2);
@@ -137,19 +145,12 @@ GpioSpec parse_gpio_spec(std::string_view s) {
     return g;
   }
   if (s.starts_with("sim:")) {
-    const std::string_view addr = s.substr(4);
-    const size_t c = addr.rfind(':');
-    if (c == std::string_view::npos || c == 0) fail(what, s, "sim needs HOST:PORT", kGpioForm);
-    std::string_view host = addr.substr(0, c);
-    if (host.size() > 2 && host.front() == '[' && host.back() == ']')
-      host = host.substr(1, host.size() - 2);
-    long port = 0;
-    if (!parse_int(addr.substr(c + 1), port) || port < 1 || port > 65535)
-      fail(what, s, "port \"" + std::string(addr.substr(c + 1)) + "\" is not a number in 1..65535",
-           kGpioForm);
+    std::string why;
+    const auto hp = try_parse_host_port(s.substr(4), why);
+    if (!hp) fail(what, s, "sim needs HOST:PORT: " + why, kGpioForm);
     g.kind = GpioSpec::Kind::sim;
-    g.host = std::string(host);
-    g.port = static_cast<uint16_t>(port);
+    g.host = hp->host;
+    g.port = hp->port;
     return g;
   }
   const size_t colon = s.find(':');
@@ -193,7 +194,7 @@ GpioSpec parse_gpio_spec(std::string_view s) {
 
 std::string to_string(const TurntableSpec& s) {
   if (auto* t = std::get_if<ModbusTcpSpec>(&s))
-    return "modbus-tcp:" + t->host + ":" + std::to_string(t->port);
+    return "modbus-tcp:" + rig::to_string(HostPort{t->host, t->port});
   const auto& r = std::get<ModbusRtuSpec>(s);
   return "modbus-rtu:" + r.device + ":" + std::to_string(r.baud) + ":" +
          std::to_string(r.data_bits) + r.parity + std::to_string(r.stop_bits);
@@ -202,7 +203,7 @@ std::string to_string(const TurntableSpec& s) {
 std::string to_string(const CanSpec& s) {
   if (auto* c = std::get_if<SocketCanSpec>(&s)) return "socketcan:" + c->iface;
   if (auto* c = std::get_if<SocketcandSpec>(&s))
-    return "socketcand:" + c->host + ":" + std::to_string(c->port) + ":" + c->bus;
+    return "socketcand:" + rig::to_string(HostPort{c->host, c->port}) + ":" + c->bus;
   return "virtual:" + std::get<VirtualCanSpec>(s).name;
 }
 
@@ -213,8 +214,7 @@ std::string to_string(const GpioSpec& g) {
     case GpioSpec::Kind::emulated:
       return "emulated";
     case GpioSpec::Kind::sim:
-      return "sim:" + (g.host.find(':') != std::string::npos ? "[" + g.host + "]" : g.host) + ":" +
-             std::to_string(g.port);
+      return "sim:" + rig::to_string(HostPort{g.host, g.port});
     case GpioSpec::Kind::chip:
       break;
   }

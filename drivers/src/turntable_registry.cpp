@@ -1,6 +1,6 @@
 #include "rig/drivers/turntable_registry.h"
 
-#include "rig/calib/run_format.h"  // rig::InputError
+#include "rig/base/input_error.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/modbus_turntable.h"
 

@@ -5,5 +5,5 @@
 file(GLOB RIG_SIM_SERVE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rig_sim_serve STATIC ${RIG_SIM_SERVE_SOURCES})
 target_include_directories(rig_sim_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rig_sim_serve PUBLIC rig_sim rig_drivers rig_proto rig_calib CLI11::CLI11
+target_link_libraries(rig_sim_serve PUBLIC rig_sim rig_drivers rig_proto rig_base CLI11::CLI11
                       PkgConfig::MODBUS Threads::Threads)

@@ -5,18 +5,6 @@
 
 namespace rig::sim {
 
-Vec3 w_nb_b(Geometry g, const Vec3& angle, const Vec3& rate) {
-  const Mat3 Ry_inn = Ry(angle[2]);
-  if (g == Geometry::horizontal) {
-    const Mat3 M = Rz(angle[1]) * Ry_inn;
-    return M.transpose() * Vec3(rate[0], 0, 0) + Ry_inn.transpose() * Vec3(0, 0, rate[1]) +
-           Vec3(0, rate[2], 0);
-  }
-  const Mat3 M = Rx(angle[1]) * Ry_inn;
-  return M.transpose() * Vec3(0, 0, rate[0]) + Ry_inn.transpose() * Vec3(rate[1], 0, 0) +
-         Vec3(0, rate[2], 0);
-}
-
 IncrementIntegrator::IncrementIntegrator(const Site& site, Geometry geometry,
                                          double base_azimuth_rad)
     : geometry_(geometry),

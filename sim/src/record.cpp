@@ -44,7 +44,7 @@ class Recorder {
   SimSummary run() {
     sink_.on_info(run_info(s_));
     int step = 0, pos_index = 0;
-    for (const calib::PlanPosition& pos : s_.plan.positions) {
+    for (const PlanPosition& pos : s_.plan.positions) {
       ++pos_index;
       advance(end_s_);  // the previous position's last dwell is over
       // Move the axes given to the position (slip-ring axes the short way).
@@ -60,7 +60,7 @@ class Recorder {
       double align_start = t_ready;
       double t_cmd = t_ready + s_.timing.align_s;
       int rot_index = 0;
-      for (const calib::PlanRotation& r : pos.rotations) {
+      for (const PlanRotation& r : pos.rotations) {
         ++rot_index;
         advance(t_cmd);
         const double rate = r.rate_radps > 0 ? r.rate_radps : s_.timing.rate_radps;
@@ -153,7 +153,7 @@ int64_t expected_imu_samples(const Scenario& s) {
   TurntableConfig cfg = turntable_config(q);
   Turntable t(cfg, 0);
   double end = 0.0;
-  for (const calib::PlanPosition& pos : q.plan.positions) {
+  for (const PlanPosition& pos : q.plan.positions) {
     for (int a = 0; a < kNumAxes; ++a)
       if (pos.angle_rad[a]) {
         const double cur = t.target(a);
@@ -164,7 +164,7 @@ int64_t expected_imu_samples(const Scenario& s) {
     for (int a = 0; a < kNumAxes; ++a) tr = std::max(tr, t.in_position_time(a));
     if (!std::isfinite(tr)) return 0;
     t.advance_to(tr + q.timing.align_s);
-    for (const calib::PlanRotation& r : pos.rotations) {
+    for (const PlanRotation& r : pos.rotations) {
       t.command_position(r.axis, t.target(r.axis) + r.angle_rad,
                          r.rate_radps > 0 ? r.rate_radps : q.timing.rate_radps,
                          r.accel_radps2 > 0 ? r.accel_radps2 : q.timing.accel_radps2);

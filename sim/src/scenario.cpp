@@ -6,11 +6,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "rig/calib/toml_section.h"
+#include "rig/base/toml_section.h"
 
 namespace rig::sim {
-
-using calib::detail::TomlSection;
 
 Site Scenario::resolved_site() const {
   Site s = site;
@@ -43,7 +41,7 @@ Scenario paper_scenario() {
   s.errors = paper_preset_errors();
   s.noise.accel_sigma_1s_mps2 = 10.0 * kMicroG;
   s.noise.gyro_sigma_1s_radps = 0.01 * kDegPerHour;
-  s.plan = calib::equal_interval_plan();
+  s.plan = equal_interval_plan();
   return s;
 }
 
@@ -144,7 +142,7 @@ void read_axis(const toml::table& t, const std::string& file, const std::string&
 
 Scenario parse_scenario_text(const std::string& text, const std::string& file,
                              const std::filesystem::path& base_dir) {
-  const toml::table root = calib::detail::parse_toml(text, file);
+  const toml::table root = rig::parse_toml(text, file);
   Scenario s = paper_scenario();
   TomlSection top(root, file, "");
   if (auto v = top.string("name")) s.name = *v;
@@ -229,12 +227,12 @@ Scenario parse_scenario_text(const std::string& text, const std::string& file,
     if (builtin) {
       if (*builtin != "equal-interval")
         sec.fail("builtin", "= \"" + *builtin + "\" is unknown; use \"equal-interval\"");
-      s.plan = calib::equal_interval_plan();
+      s.plan = equal_interval_plan();
     }
     if (pfile) {
       std::filesystem::path p(*pfile);
       if (p.is_relative()) p = base_dir / p;
-      s.plan = calib::read_plan_file(p);
+      s.plan = read_plan_file(p);
     }
     if (auto v = sec.non_negative("align_s", true)) s.timing.align_s = *v;
     if (auto v = sec.non_negative("dwell_s", true)) s.timing.dwell_s = *v;
@@ -300,7 +298,7 @@ void validate(const Scenario& s, const std::string& where) {
     bad("imu.noise.*_bias_instability_*", "must be >= 0");
   if (!(n.bias_correlation_s > 0)) bad("imu.noise.bias_correlation_s", "must be > 0");
   if (!(n.dtheta_lsb_rad >= 0 && n.dv_lsb_mps >= 0)) bad("imu.noise.*_lsb_*", "must be >= 0");
-  const calib::PlanTiming& t = s.timing;
+  const PlanTiming& t = s.timing;
   if (!(t.align_s > 0)) bad("plan.align_s", "= " + f(t.align_s) + " must be > 0");
   if (!(t.dwell_s > 0)) bad("plan.dwell_s", "= " + f(t.dwell_s) + " must be > 0");
   if (!(t.rate_radps > 0))
@@ -312,7 +310,7 @@ void validate(const Scenario& s, const std::string& where) {
   if (!(t.settle_s >= 0)) bad("plan.settle_s", "must be >= 0");
   if (s.plan.step_count() == 0) bad("plan", "has no rotations");
   for (size_t pi = 0; pi < s.plan.positions.size(); ++pi) {
-    const calib::PlanPosition& p = s.plan.positions[pi];
+    const PlanPosition& p = s.plan.positions[pi];
     for (int a = 0; a < kNumAxes; ++a) {
       const AxisLimits& lim = s.axes[a];
       if (p.angle_rad[a] && lim.soft_limited &&
@@ -321,7 +319,7 @@ void validate(const Scenario& s, const std::string& where) {
                                                            " angle lies outside turntable." +
                                                            kAxisNames[a] + " soft limits");
     }
-    for (const calib::PlanRotation& r : p.rotations) {
+    for (const PlanRotation& r : p.rotations) {
       const double rate = r.rate_radps > 0 ? r.rate_radps : t.rate_radps;
       if (rate > s.axes[r.axis].max_rate_radps * (1 + 1e-12))
         bad("plan.rate_dps", "= " + f(rate / kDeg) + " exceeds turntable." + kAxisNames[r.axis] +

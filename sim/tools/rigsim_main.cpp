@@ -6,7 +6,7 @@
 #include <optional>
 #include <string>
 
-#include "rig/calib/cli_util.h"
+#include "rig/base/cli_util.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/serve/gpio_server.h"
@@ -28,7 +28,7 @@ struct RecordOptions {
 int record(const RecordOptions& o) {
   using namespace rig;
   sim::Scenario s = sim::load_scenario(o.scenario);
-  if (!o.plan_file.empty()) s.plan = rig::calib::read_plan_file(o.plan_file);
+  if (!o.plan_file.empty()) s.plan = rig::read_plan_file(o.plan_file);
   if (o.align_s) s.timing.align_s = *o.align_s;
   if (o.dwell_s) s.timing.dwell_s = *o.dwell_s;
   if (o.rate_dps) s.timing.rate_radps = *o.rate_dps * kDeg;

@@ -4,7 +4,7 @@ file(GLOB RIG_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_benc
 foreach(src ${RIG_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE benchmark::benchmark rig_calib rig_sim)
+  target_link_libraries(${name} PRIVATE benchmark::benchmark rig_studies)
   if(TARGET rig_drivers AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/src)
     target_link_libraries(${name} PRIVATE rig_drivers)
   endif()

@@ -4,22 +4,22 @@
 // (resting-IMU generation, navigation of one calibration) per simulated hour.
 #include <benchmark/benchmark.h>
 
-#include "rig/calib/navtest.h"
 #include "rig/calib/noise_model.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
-#include "rig/sim/montecarlo.h"
 #include "rig/sim/static_imu.h"
+#include "rig/studies/montecarlo.h"
+#include "rig/studies/navtest.h"
 
 namespace {
 
 void BM_MonteCarloPaperRun(benchmark::State& state) {
   const rig::sim::Scenario s = rig::sim::paper_scenario();
-  rig::sim::MonteCarloOptions opt;
+  rig::studies::MonteCarloOptions opt;
   rig::sim::MemoryRunSink scratch(static_cast<size_t>(rig::sim::expected_imu_samples(s)) + 1000);
   uint64_t seed = 1;
   for (auto _ : state) {
-    const auto r = rig::sim::run_monte_carlo_case(s, seed, 0, opt, scratch);
+    const auto r = rig::studies::run_monte_carlo_case(s, seed, 0, opt, scratch);
     benchmark::DoNotOptimize(r.sys_error[0]);
     ++seed;
   }

@@ -5,11 +5,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "rig/calib/plan.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/plan.h"
+#include "rig/proto/run_format.h"
 
-namespace rig::calib {
+namespace rig {
 namespace {
+
+using base::Axis;
 
 double deg(double rad) {
   return rad / kDeg;
@@ -132,4 +134,4 @@ TEST(PlanFile, BadInputNamesTheFileAndKey) {
 }
 
 }  // namespace
-}  // namespace rig::calib
+}  // namespace rig

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 #include "synthetic_run.h"
 #include "test_util.h"
 

@@ -8,8 +8,8 @@
 #include <random>
 #include <vector>
 
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/imu_errors.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::test {
 

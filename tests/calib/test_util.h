@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::test {
 

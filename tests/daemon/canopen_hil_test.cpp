@@ -5,7 +5,7 @@
 #include <regex>
 
 #include "canopen_rig.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
 namespace {

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "rig/calib/run_format.h"
+#include "rig/base/input_error.h"
 #include "rig/daemon/config.h"
 
 namespace rig::daemon {
@@ -72,7 +72,7 @@ token_file = ""
 TEST(Config, UnknownKeyIsNamedWithTheKnownOnes) {
   const std::string e = error_of("[plan]\nalign_s = 10\nalighn_s = 5\n");
   EXPECT_NE(e.find("rigd.toml:3"), std::string::npos) << e;
-  EXPECT_NE(e.find("[plan] alighn_s is not a rigd setting"), std::string::npos) << e;
+  EXPECT_NE(e.find("[plan] alighn_s is not a known key"), std::string::npos) << e;
   EXPECT_NE(e.find("align_s"), std::string::npos) << e;
 }
 
@@ -82,14 +82,14 @@ TEST(Config, UnknownSectionIsNamed) {
 }
 
 TEST(Config, BadValuesNameTheKeyAndTheRange) {
-  EXPECT_NE(error_of("[plan]\ndwell_s = -5\n").find("[plan] dwell_s: = -5 is out of range"),
+  EXPECT_NE(error_of("[plan]\ndwell_s = -5\n").find("[plan] dwell_s = -5 is out of range"),
             std::string::npos);
-  EXPECT_NE(error_of("[plan]\ndwell_s = \"long\"\n").find("[plan] dwell_s: must be a number"),
+  EXPECT_NE(error_of("[plan]\ndwell_s = \"long\"\n").find("[plan] dwell_s must be a number"),
             std::string::npos);
   EXPECT_NE(error_of("[site]\nlatitude_deg = 95\n").find("[site] latitude_deg"), std::string::npos);
   EXPECT_NE(error_of("[log]\nlevel = \"loud\"\n").find("[log] level"), std::string::npos);
   EXPECT_NE(error_of("[plan]\nname = \"nope.toml\"\n").find("[plan] name"), std::string::npos);
-  EXPECT_NE(error_of("[storage]\ndir = 5\n").find("[storage] dir: must be a string"),
+  EXPECT_NE(error_of("[storage]\ndir = 5\n").find("[storage] dir must be a string"),
             std::string::npos);
 }
 
@@ -108,7 +108,7 @@ TEST(Config, TableRateAndSimGpioAreChecked) {
   EXPECT_DOUBLE_EQ(c.table_rate_hz, 50.0);
   EXPECT_EQ(c.gpio, "sim:127.0.0.1:1503");
   EXPECT_DOUBLE_EQ(parse_config("", "t.toml").table_rate_hz, 20.0);
-  EXPECT_NE(error_of("[rig]\ntable_rate_hz = 5\n").find("[rig] table_rate_hz: = 5 is out of range"),
+  EXPECT_NE(error_of("[rig]\ntable_rate_hz = 5\n").find("[rig] table_rate_hz = 5 is out of range"),
             std::string::npos)
       << error_of("[rig]\ntable_rate_hz = 5\n");
   EXPECT_NE(error_of("[rig]\ngpio = \"sim:localhost\"\n").find("sim needs HOST:PORT"),
@@ -177,13 +177,14 @@ TEST(Config, SyntaxErrorsGiveTheLine) {
   EXPECT_NE(e.find("rigd.toml:2"), std::string::npos) << e;
 }
 
-TEST(Config, HostPortSplits) {
-  std::string h;
-  unsigned short p = 0;
-  split_host_port("[::1]:7700", "tcp", h, p);
-  EXPECT_EQ(h, "::1");
-  EXPECT_EQ(p, 7700);
-  EXPECT_THROW(split_host_port("localhost:99999", "tcp", h, p), InputError);
+// GIVEN [control] tcp with an IPv6 address without brackets (the old
+// parser took "::1" as the host)
+// WHEN read
+// THEN it is refused, naming the key and the bracketed form
+TEST(Config, TcpIpv6NeedsBrackets) {
+  const std::string e = error_of("[control]\ntcp = \"::1:7700\"\ninsecure = true\n");
+  EXPECT_NE(e.find("rigd.toml:2: [control] tcp is invalid"), std::string::npos) << e;
+  EXPECT_NE(e.find("[::1]:7700"), std::string::npos) << e;
 }
 
 }  // namespace

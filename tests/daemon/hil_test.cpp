@@ -10,7 +10,7 @@
 
 #include "daemon_test_util.h"
 #include "rig/calib/figures.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
 namespace {

@@ -6,8 +6,8 @@
 
 #include "daemon_test_util.h"
 #include "rig/calib/figures.h"
-#include "rig/calib/run_format.h"
 #include "rig/daemon/run_solve.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
 namespace {

@@ -8,12 +8,12 @@
 #include <thread>
 #include <vector>
 
-#include "rig/calib/run_format.h"
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/error.h"
 #include "rig/drivers/turntable_registry.h"
 #include "rig/proto/canopen.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/serve/cia402_drives.h"

@@ -39,8 +39,8 @@ TEST(Gpio, NoneIsSafeAndEmulatedFollowsTheTest) {
 #include <thread>
 
 #include "../loopback_port.h"
-#include "rig/calib/run_format.h"
 #include "rig/proto/gpio_tcp.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/serve/gpio_server.h"
 
 namespace {

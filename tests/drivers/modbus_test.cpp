@@ -10,7 +10,7 @@
 #include <future>
 #include <mutex>
 
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/error.h"
 #include "rig/drivers/gpio.h"
 #include "rig/drivers/modbus_turntable.h"

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "rig/calib/run_format.h"
+#include "rig/base/input_error.h"
 #include "rig/drivers/can_transport.h"
 #include "rig/drivers/transport_spec.h"
 
@@ -76,4 +76,34 @@ TEST(TransportSpec, MalformedStringsGiveClearErrors) {
   EXPECT_NE(error_of([] { parse_gpio_spec("gpiochip0:estop=1,estop=2"); }).find("given twice"),
             std::string::npos);
   EXPECT_NE(error_of([] { parse_gpio_spec("spi0"); }).find("unknown kind"), std::string::npos);
+}
+
+// GIVEN transport strings with an IPv6 host (issue 13: the three HOST:PORT
+// parsers had different rules; modbus-tcp and socketcand split on every ':')
+// WHEN parsed by the one parser
+// THEN "[V6]:PORT" works everywhere and prints back bracketed; an unbracketed
+// IPv6 address and a port out of range are refused naming the string
+TEST(TransportSpec, Ipv6HostsInBracketsEverywhere) {
+  auto t = std::get<ModbusTcpSpec>(parse_turntable_spec("modbus-tcp:[::1]:1502"));
+  EXPECT_EQ(t.host, "::1");
+  EXPECT_EQ(t.port, 1502);
+  EXPECT_EQ(to_string(TurntableSpec{t}), "modbus-tcp:[::1]:1502");
+  std::string rest;
+  auto s = std::get<SocketcandSpec>(parse_can_spec("socketcand:[::1]:29536:can0:outer=1", &rest));
+  EXPECT_EQ(s.host, "::1");
+  EXPECT_EQ(s.port, 29536);
+  EXPECT_EQ(s.bus, "can0");
+  EXPECT_EQ(rest, "outer=1");
+  EXPECT_EQ(to_string(CanSpec{s}), "socketcand:[::1]:29536:can0");
+  const auto g = parse_gpio_spec("sim:[::1]:1503");
+  EXPECT_EQ(g.host, "::1");
+  EXPECT_EQ(to_string(g), "sim:[::1]:1503");
+  EXPECT_NE(error_of([] { parse_turntable_spec("modbus-tcp:::1:1502"); }).find("in brackets"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_gpio_spec("sim:::1:1503"); }).find("in brackets"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_can_spec("socketcand:h:0:can0"); }).find("port \"0\""),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_can_spec("socketcand"); }).find("too few fields"),
+            std::string::npos);
 }

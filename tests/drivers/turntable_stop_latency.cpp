@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "../loopback_port.h"
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/proto/canopen.h"

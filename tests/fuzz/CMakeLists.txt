@@ -5,17 +5,18 @@
 # `ninja fuzzers` builds them all, run_all.sh runs them.
 
 # The parsers' own source files and the drivers (config.cpp checks the
-# transport strings), not the whole rig_calib / rig_daemon: instrumenting
+# transport strings) on rig_proto (run and plan files, rig_base's TOML and
+# HOST:PORT readers), not the whole rig_calib / rig_daemon: instrumenting
 # the solvers takes minutes. A parser that starts calling into another file
 # fails to link here; add that file.
 set(R ${PROJECT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)  # config.cpp checks the TLS files (daemon/src/tls.cpp)
 file(GLOB RIG_FUZZ_DRIVERS_SOURCES CONFIGURE_DEPENDS ${R}/drivers/src/*.cpp)
 add_library(rig_fuzz_parsers STATIC
-  ${R}/calib/src/run_format.cpp ${R}/calib/src/plan.cpp ${RIG_FUZZ_DRIVERS_SOURCES}
+  ${RIG_FUZZ_DRIVERS_SOURCES}
   ${R}/daemon/src/config.cpp ${R}/daemon/src/plan_store.cpp ${R}/daemon/src/tls.cpp
   ${R}/daemon/src/control_server.cpp)
-target_include_directories(rig_fuzz_parsers PUBLIC ${R}/calib/include ${R}/drivers/include
+target_include_directories(rig_fuzz_parsers PUBLIC ${R}/drivers/include
                                                    ${R}/daemon/include)
 target_link_libraries(rig_fuzz_parsers PUBLIC rig_proto Eigen3::Eigen nlohmann_json::nlohmann_json
                                               PkgConfig::TOMLPP spdlog::spdlog Boost::boost

@@ -6,7 +6,7 @@
 
 #include "fuzz_check.h"
 #include "fuzz_temp_dir.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto file = rig::fuzz::temp_dir() / "calibration.json";

@@ -6,8 +6,8 @@
 #include <string>
 
 #include "fuzz_check.h"
-#include "rig/calib/run_format.h"
 #include "rig/daemon/config.h"
+#include "rig/proto/run_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

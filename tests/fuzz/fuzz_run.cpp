@@ -10,7 +10,7 @@
 
 #include "fuzz_check.h"
 #include "fuzz_temp_dir.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const char* const kFiles[] = {"run.json", "steps.csv", "table.csv", "imu.csv"};

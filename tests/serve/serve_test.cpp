@@ -25,12 +25,12 @@
 #include <vector>
 
 #include "../loopback_port.h"
-#include "rig/calib/run_format.h"
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/error.h"
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/drivers/turntable.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 

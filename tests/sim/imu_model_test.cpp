@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 #include "rig/sim/imu_model.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "rig/calib/rotation.h"
+#include "rig/base/rotation.h"
 #include "rig/sim/kinematics.h"
 #include "rig/sim/turntable.h"
 

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "rig/sim/motion_profile.h"
+#include "rig/base/motion_profile.h"
 #include "rig/sim/turntable.h"
 
 namespace rig::sim {

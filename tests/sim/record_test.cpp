@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/record.h"
 #include "sim_test_util.h"
 

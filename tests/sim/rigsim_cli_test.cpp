@@ -2,7 +2,7 @@
 // with the key or path named.
 #include <gtest/gtest.h>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 #include "sim_test_util.h"
 
 namespace rig::sim {

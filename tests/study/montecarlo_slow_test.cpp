@@ -7,7 +7,7 @@
 #include <cmath>
 #include <string>
 
-#include "rig/sim/montecarlo.h"
+#include "rig/studies/montecarlo.h"
 #include "study_test_util.h"
 
 namespace rig {
@@ -17,10 +17,10 @@ TEST(MonteCarlo, PredictedSigmaIsHonest) {
   // GIVEN the short scenario (50 Hz, 30 s windows) with the paper's errors and noise
   // WHEN 60 runs are emulated and solved
   // THEN RMS / sigma is within [0.7, 1.3] for every parameter
-  sim::MonteCarloOptions opt;
+  studies::MonteCarloOptions opt;
   opt.runs = 60;
   opt.seed = 1000;
-  const sim::MonteCarloResult r = sim::run_monte_carlo(study_test::short_scenario(), opt);
+  const studies::MonteCarloResult r = studies::run_monte_carlo(study_test::short_scenario(), opt);
   ASSERT_EQ(r.runs.size(), 60u);
   for (int i = 0; i < kNumParams; ++i) {
     const double ratio = r.systematic.rms[i] / r.systematic.sigma[i];

@@ -2,8 +2,8 @@
 // compensation navigates better than none.
 #include <gtest/gtest.h>
 
-#include "rig/calib/navtest.h"
 #include "rig/sim/static_imu.h"
+#include "rig/studies/navtest.h"
 #include "study_test_util.h"
 
 namespace rig {

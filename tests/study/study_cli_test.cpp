@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 #include "study_test_util.h"
 
 namespace rig {

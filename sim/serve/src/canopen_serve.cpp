@@ -3,7 +3,7 @@
 #include <charconv>
 #include <cstdio>
 
-#include "rig/calib/run_format.h"  // rig::InputError
+#include "rig/base/input_error.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/sim/serve/can_server.h"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <thread>
 
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/proto/canopen.h"
 
 namespace rig::sim::serve {

@@ -19,8 +19,9 @@
 #include <thread>
 #include <vector>
 
-#include "rig/calib/cli_util.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/cli_util.h"
+#include "rig/base/host_port.h"
+#include "rig/base/input_error.h"
 #include "rig/drivers/error.h"
 
 namespace rig::sim::serve {
@@ -34,22 +35,6 @@ int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
-}
-
-/// Splits "HOST:PORT" / "[V6]:PORT"; throws InputError naming `what`.
-void split_addr(const std::string& s, const std::string& what, std::string& host, int& port) {
-  const size_t colon = s.rfind(':');
-  if (colon == std::string::npos || colon == 0 || colon + 1 == s.size())
-    throw InputError(what + " \"" + s + "\" is not HOST:PORT; give e.g. 127.0.0.1:1503");
-  host = s.substr(0, colon);
-  if (host.size() > 2 && host.front() == '[' && host.back() == ']')
-    host = host.substr(1, host.size() - 2);
-  const std::string ps = s.substr(colon + 1);
-  char* end = nullptr;
-  const long p = std::strtol(ps.c_str(), &end, 10);
-  if (*end != '\0' || p < 0 || p > 65535)
-    throw InputError(what + " \"" + s + "\": port \"" + ps + "\" is not a number in 0..65535");
-  port = static_cast<int>(p);
 }
 
 void send_all(int fd, const std::string& s) {
@@ -80,9 +65,9 @@ struct GpioServer::Impl {
   std::atomic<bool> stopping{false};
 
   void bind_listener() {
-    std::string host;
-    int port = 0;
-    split_addr(listen, "--gpio", host, port);
+    const HostPort hp = parse_host_port(listen, "--gpio", PortZero::any_free);
+    const std::string& host = hp.host;
+    const int port = hp.port;
     addrinfo hints{};
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;
@@ -285,9 +270,9 @@ std::optional<bool> on_off(const std::string& v, const char* opt, const char* on
 }
 
 int run_gpio(const GpioArgs& a) {
-  std::string host;
-  int port = 0;
-  split_addr(a.address, "ADDRESS", host, port);
+  const HostPort hp = parse_host_port(a.address, "ADDRESS");
+  const std::string& host = hp.host;
+  const int port = hp.port;
   gp::Set s;
   s.estop = on_off(a.estop, "--estop", "on", "off");
   if (auto v = on_off(a.interlock, "--interlock", "closed", "open")) s.interlock = *v;

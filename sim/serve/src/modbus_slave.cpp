@@ -12,7 +12,7 @@
 #include <cstring>
 #include <set>
 
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/error.h"
 #include "rig/proto/modbus_map.h"
 

@@ -5,10 +5,10 @@
 #include <optional>
 #include <thread>
 
-#include "rig/calib/cli_util.h"
-#include "rig/calib/run_format.h"
-#include "rig/calib/units.h"
+#include "rig/base/cli_util.h"
+#include "rig/base/units.h"
 #include "rig/drivers/turntable_registry.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"

@@ -1,6 +1,6 @@
 #include "rig/sim/serve/turntable_registry.h"
 
-#include "rig/calib/run_format.h"  // rig::InputError
+#include "rig/base/input_error.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/sim/serve/canopen_serve.h"
 #include "rig/sim/serve/modbus_slave.h"

@@ -8,10 +8,10 @@
 
 #include <span>
 
-#include "rig/calib/earth.h"
+#include "rig/base/earth.h"
+#include "rig/base/imu_errors.h"
 #include "rig/calib/error_jacobian.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig {
 

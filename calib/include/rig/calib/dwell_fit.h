@@ -5,8 +5,8 @@
 
 #include <Eigen/Core>
 
+#include "rig/base/rotation.h"
 #include "rig/calib/error_jacobian.h"
-#include "rig/calib/rotation.h"
 
 namespace rig {
 

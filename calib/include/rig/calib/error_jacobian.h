@@ -4,7 +4,7 @@
 // are J * k with J the 6x21 matrix below (rows 0-2 dw_b, rows 3-5 df_b).
 #pragma once
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 
 namespace rig {
 

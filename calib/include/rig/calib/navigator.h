@@ -14,8 +14,8 @@
 
 #include <cmath>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/rotation.h"
+#include "rig/base/earth.h"
+#include "rig/base/rotation.h"
 
 namespace rig {
 

@@ -5,7 +5,7 @@
 #include <optional>
 #include <string>
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 
 namespace rig {
 

@@ -5,9 +5,9 @@
 
 #include <string>
 
+#include "rig/base/imu_errors.h"
 #include "rig/calib/figures.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::calib {
 

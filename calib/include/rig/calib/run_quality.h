@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig {
 

@@ -6,8 +6,8 @@
 // accuracy is limited by the turntable's angle errors.
 #pragma once
 
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/imu_errors.h"
+#include "rig/proto/run_format.h"
 
 namespace rig {
 

@@ -11,7 +11,7 @@
 #include "rig/calib/alignment.h"
 #include "rig/calib/dwell_fit.h"
 #include "rig/calib/navigator.h"
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 #include "rig/calib/least_squares.h"
 #include "rig/calib/noise_model.h"
 #include "rig/calib/step_observation.h"

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <string>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/units.h"
+#include "rig/base/earth.h"
+#include "rig/base/units.h"
 
 namespace rig::daemon {
 
@@ -68,9 +68,5 @@ struct Config {
 Config load_config(const std::filesystem::path& file);
 /// Same from text; `where` names the source in messages.
 Config parse_config(const std::string& text, const std::string& where);
-
-/// Splits "HOST:PORT" / "[V6]:PORT"; throws InputError naming `what`.
-void split_host_port(const std::string& s, const std::string& what, std::string& host,
-                     unsigned short& port);
 
 }  // namespace rig::daemon

@@ -21,9 +21,9 @@
 
 #include "rig/calib/dwell_fit.h"
 #include "rig/calib/navigator.h"
-#include "rig/calib/run_format.h"
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/turntable.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 

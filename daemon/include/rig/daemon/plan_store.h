@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "rig/calib/plan.h"
+#include "rig/proto/plan.h"
 
 namespace rig::daemon {
 
@@ -23,7 +23,7 @@ std::string plan_name_problem(const std::string& name);
 /// Reads and checks plan `name` from `dir`. Blocking: call it off the
 /// event loop. Throws InputError("plan \"NAME\": ..."): the messages name
 /// the plan (and the line and key of that plan file), nothing else's content.
-calib::Plan load_plan(const std::filesystem::path& dir, const std::string& name,
-                      std::size_t max_bytes = kMaxPlanBytes);
+Plan load_plan(const std::filesystem::path& dir, const std::string& name,
+               std::size_t max_bytes = kMaxPlanBytes);
 
 }  // namespace rig::daemon

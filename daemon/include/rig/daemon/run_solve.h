@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon {
 

@@ -14,12 +14,12 @@
 #include <thread>
 #include <vector>
 
-#include "rig/calib/plan.h"
 #include "rig/daemon/config.h"
 #include "rig/daemon/imu_stream.h"
 #include "rig/drivers/gpio.h"
 #include "rig/drivers/safety.h"
 #include "rig/drivers/turntable.h"
+#include "rig/proto/plan.h"
 
 namespace rig::daemon {
 
@@ -41,7 +41,7 @@ struct RigHandles {
 
 class Sequencer : public std::enable_shared_from_this<Sequencer> {
  public:
-  Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, calib::Plan plan,
+  Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, Plan plan,
             PlanConfig timing, std::string id, std::filesystem::path dir,
             std::function<void()> on_end);
   ~Sequencer();
@@ -94,7 +94,7 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   boost::asio::io_context& io_;
   RigHandles rig_;
   Config cfg_;
-  calib::Plan plan_;
+  Plan plan_;
   PlanConfig timing_;
   std::string id_;
   std::filesystem::path dir_;
@@ -130,7 +130,7 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
 };
 
 /// Steps of `plan`, rates and accelerations from `timing` where the plan has none.
-std::vector<PlannedStep> plan_steps(const calib::Plan& plan, const PlanConfig& timing);
+std::vector<PlannedStep> plan_steps(const Plan& plan, const PlanConfig& timing);
 /// Resident set size of this process (kB).
 long resident_kb();
 }  // namespace rig::daemon

@@ -11,7 +11,7 @@
 #include <string>
 #include <string_view>
 
-#include "rig/calib/run_format.h"  // rig::ImuSample
+#include "rig/base/imu_sample.h"
 #include "rig/drivers/can_transport.h"
 #include "rig/proto/imu_can.h"
 

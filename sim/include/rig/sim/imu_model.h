@@ -6,9 +6,8 @@
 
 #include <cstdint>
 
-
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/rotation.h"
+#include "rig/base/imu_errors.h"
+#include "rig/base/rotation.h"
 #include "rig/sim/normal_rng.h"
 
 namespace rig::sim {

@@ -5,18 +5,13 @@
 
 #include <limits>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/rotation.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/earth.h"
+#include "rig/base/rotation.h"
+#include "rig/base/table_axes.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/turntable.h"
 
 namespace rig::sim {
-
-/// Rate of body w.r.t. nav, in body (rad/s), from the gimbal angles (rad)
-/// and their rates (rad/s), both ordered outer, middle, inner.
-///   horizontal: (Rz(mid) Ry(inn))^T [w_out,0,0] + Ry(inn)^T [0,0,w_mid] + [0,w_inn,0]
-///   vertical:   (Rx(mid) Ry(inn))^T [0,0,w_out] + Ry(inn)^T [w_mid,0,0] + [0,w_inn,0]
-Vec3 w_nb_b(Geometry g, const Vec3& angle_rad, const Vec3& rate_radps);
 
 /// Specific force at rest in body (m/s^2): C_nb [0, 0, g].
 inline Vec3 f_b_at_rest(const Mat3& C_bn, double gravity_mps2) {

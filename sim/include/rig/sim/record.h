@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/scenario.h"
 
 namespace rig::sim {

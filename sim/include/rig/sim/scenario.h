@@ -9,10 +9,10 @@
 #include <string>
 #include <string_view>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/plan.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/earth.h"
+#include "rig/base/imu_errors.h"
+#include "rig/proto/plan.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/imu_model.h"
 #include "rig/sim/turntable.h"
 
@@ -55,8 +55,8 @@ struct Scenario {
   /// `noise` holds it converted to the 1-s-average convention either way.
   NoiseConvention noise_convention = NoiseConvention::one_second_average;
   // Plan.
-  calib::Plan plan;
-  calib::PlanTiming timing;
+  Plan plan;
+  PlanTiming timing;
 
   /// Gravity and Earth rate after standard_earth (what the IMU senses).
   Site resolved_site() const;

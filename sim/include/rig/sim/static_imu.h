@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/imu_model.h"
 #include "rig/sim/scenario.h"
 

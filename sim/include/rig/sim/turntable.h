@@ -8,17 +8,17 @@
 #include <cstdint>
 #include <limits>
 
-#include "rig/calib/rotation.h"
-#include "rig/calib/run_format.h"
-#include "rig/calib/table_axes.h"
-#include "rig/calib/units.h"
-#include "rig/sim/motion_profile.h"
+#include "rig/base/motion_profile.h"
+#include "rig/base/rotation.h"
+#include "rig/base/table_axes.h"
+#include "rig/base/units.h"
+#include "rig/proto/run_format.h"
 #include "rig/sim/normal_rng.h"
 
 namespace rig::sim {
 
-using calib::Axis;  // outer = 0, middle = 1, inner = 2 (the order of table.csv)
-using calib::kNumAxes;
+using base::Axis;  // outer = 0, middle = 1, inner = 2 (the order of table.csv)
+using base::kNumAxes;
 
 enum class AxisMode { off, position, rate };
 

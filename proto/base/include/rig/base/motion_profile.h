@@ -1,13 +1,15 @@
 // Analytic motion profiles of one turntable axis: piecewise constant
 // acceleration, so angle, rate and acceleration are closed-form
 // polynomials of time inside each segment. See sim/README.md "Turntable".
+// In rig_base because a plan's nominal trajectory is made of them: the
+// emulated table (rig_sim) and rigcal plan's Phi (rig_calib) both use them.
 #pragma once
 
 #include <array>
 #include <cstddef>
 #include <vector>
 
-namespace rig::sim {
+namespace rig {
 
 /// One piece of an axis trajectory, valid from t0_s until the next
 /// segment's t0_s (the last one forever). With tau = t - t0_s:
@@ -84,4 +86,4 @@ class AxisTimeline {
   std::vector<MotionSegment> segs_;
 };
 
-}  // namespace rig::sim
+}  // namespace rig

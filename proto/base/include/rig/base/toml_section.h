@@ -1,6 +1,10 @@
-// Reads one TOML table strictly -- wrong types and unknown keys become
-// rig::InputError naming the file, line, key and the fix. Used for plan
-// files (plan.cpp) and, in rig_sim, scenario files.
+// The one strict TOML reader: one table at a time; wrong types, values out
+// of range, integers a double cannot hold, non-finite numbers and unknown
+// keys become rig::InputError "FILE:LINE: KEY what; fix". Used for plan
+// files (rig_proto), scenario files (rig_sim) and rigd's configuration
+// (rig_daemon). KEY is "plan.dwell_s" (KeyNames::dotted: plan and scenario
+// files, whose documentation names keys so) or "[plan] dwell_s"
+// (KeyNames::bracketed: rigd.toml, whose documentation names them so).
 #pragma once
 
 #include <toml++/toml.h>
@@ -11,19 +15,27 @@
 #include <set>
 #include <string>
 
-#include "rig/calib/run_format.h"
+#include "rig/base/input_error.h"
 
-namespace rig::calib::detail {
+namespace rig {
+
+enum class KeyNames { dotted, bracketed };
 
 class TomlSection {
  public:
   /// `file` names the source in messages; `prefix` is the dotted path of
   /// this table ("" for the root).
-  TomlSection(const toml::table& t, std::string file, std::string prefix)
-      : t_(t), file_(std::move(file)), prefix_(std::move(prefix)) {}
+  TomlSection(const toml::table& t, std::string file, std::string prefix,
+              KeyNames names = KeyNames::dotted)
+      : t_(t), file_(std::move(file)), prefix_(std::move(prefix)), names_(names) {}
+  /// A table that may be absent (null): every key then reads as absent.
+  TomlSection(const toml::table* t, std::string file, std::string prefix,
+              KeyNames names = KeyNames::dotted)
+      : TomlSection(t ? *t : empty_table(), std::move(file), std::move(prefix), names) {}
 
   std::string key_path(const std::string& key) const {
-    return prefix_.empty() ? key : prefix_ + "." + key;
+    if (prefix_.empty()) return key;
+    return names_ == KeyNames::bracketed ? "[" + prefix_ + "] " + key : prefix_ + "." + key;
   }
   /// "file:line: key" for messages.
   std::string where(const std::string& key) const {
@@ -61,13 +73,14 @@ class TomlSection {
     }
     fail(key, std::string("must be a number, not a ") + type_name(*n));
   }
-  /// A number in [lo, hi] (`unit` for the message).
+  /// A number in [lo, hi], or (lo, hi] when `lo_inclusive` is false
+  /// (`unit` for the message).
   std::optional<double> number_in(const std::string& key, double lo, double hi,
-                                  const std::string& unit = "") {
+                                  const std::string& unit = "", bool lo_inclusive = true) {
     auto v = number(key);
-    if (v && !(*v >= lo && *v <= hi))
-      fail(key, "= " + fmt(*v) + " is out of range; use a value in [" + fmt(lo) + ", " + fmt(hi) +
-                    "]" + (unit.empty() ? "" : " " + unit));
+    if (v && !((lo_inclusive ? *v >= lo : *v > lo) && *v <= hi))
+      fail(key, "= " + fmt(*v) + " is out of range; use a value in " + (lo_inclusive ? "[" : "(") +
+                    fmt(lo) + ", " + fmt(hi) + "]" + (unit.empty() ? "" : " " + unit));
     return v;
   }
   /// A number that must be >= 0 (or > 0 when strictly).
@@ -114,7 +127,8 @@ class TomlSection {
       if (seen_.count(key)) continue;
       std::string valid;
       for (const auto& s : seen_) valid += (valid.empty() ? "" : ", ") + s;
-      fail(key, "is not a known key" + std::string(prefix_.empty() ? "" : " of [" + prefix_ + "]") +
+      const bool named = prefix_.empty() || names_ == KeyNames::bracketed;
+      fail(key, "is not a known key" + std::string(named ? "" : " of [" + prefix_ + "]") +
                     "; remove it or use one of: " + valid);
     }
   }
@@ -145,8 +159,13 @@ class TomlSection {
         return "date/time";
     }
   }
+  static const toml::table& empty_table() {
+    static const toml::table empty;
+    return empty;
+  }
   const toml::table& t_;
   std::string file_, prefix_;
+  KeyNames names_;
   std::set<std::string> seen_;
 };
 
@@ -161,4 +180,4 @@ inline toml::table parse_toml(const std::string& text, const std::string& file) 
   }
 }
 
-}  // namespace rig::calib::detail
+}  // namespace rig

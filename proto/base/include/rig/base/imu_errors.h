@@ -10,8 +10,8 @@
 #include <optional>
 #include <string_view>
 
-#include "rig/calib/rotation.h"
-#include "rig/calib/units.h"
+#include "rig/base/rotation.h"
+#include "rig/base/units.h"
 
 namespace rig {
 

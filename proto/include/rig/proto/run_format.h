@@ -7,29 +7,17 @@
 #include <filesystem>
 #include <map>
 #include <memory>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/rotation.h"
+#include "rig/base/earth.h"
+#include "rig/base/imu_errors.h"
+#include "rig/base/imu_sample.h"
+#include "rig/base/input_error.h"
+#include "rig/base/rotation.h"
+#include "rig/base/table_axes.h"
 
 namespace rig {
-
-/// Bad input (a file, a line, a field): the message names it and the fix.
-/// Tools turn it into one line on stderr and exit code 2.
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-enum class Geometry { horizontal, vertical };
-
-/// C_bn of a three-axis turntable (spec "Frames and conventions"); angles (rad).
-inline Mat3 table_C_bn(Geometry g, double psi0, double outer, double middle, double inner) {
-  return g == Geometry::horizontal ? Mat3(Rz(psi0) * Rx(outer) * Rz(middle) * Ry(inner))
-                                   : Mat3(Rz(psi0) * Rz(outer) * Rx(middle) * Ry(inner));
-}
 
 /// run.json
 struct RunInfo {
@@ -39,13 +27,6 @@ struct RunInfo {
   Geometry geometry = Geometry::horizontal;
   double base_azimuth_rad = 0.0;  ///< psi0: base rotation about Up (rad)
   double imu_rate_hz = 200.0;     ///< nominal IMU sample rate (Hz)
-};
-
-/// One imu.csv row: increments over (t_previous, t_s].
-struct ImuSample {
-  double t_s;     ///< end of the interval, sensor time (s)
-  Vec3 dtheta_b;  ///< integral of w_ib_b over the interval, body (rad)
-  Vec3 dv_b;      ///< integral of f_b over the interval, body (m/s)
 };
 
 /// One table.csv row: the turntable's own readings.

@@ -7,7 +7,7 @@
 #include <exception>
 #include <functional>
 
-#include "rig/calib/run_format.h"
+#include "rig/base/input_error.h"
 
 namespace rig {
 

@@ -1,5 +1,5 @@
 // Static navigation test; see navtest.h.
-#include "rig/calib/navtest.h"
+#include "rig/studies/navtest.h"
 
 #include <algorithm>
 #include <cmath>

@@ -9,11 +9,11 @@
 #include <functional>
 #include <vector>
 
-#include "rig/calib/imu_errors.h"
+#include "rig/base/imu_errors.h"
 #include "rig/sim/record.h"
 #include "rig/sim/scenario.h"
 
-namespace rig::sim {
+namespace rig::studies {
 
 struct MonteCarloOptions {
   int runs = 100;
@@ -57,14 +57,14 @@ struct MonteCarloResult {
 /// Emulates run `index` of the study with seed `seed` into `scratch` (its
 /// vectors are cleared and refilled, keeping their capacity, so a worker
 /// re-uses the same pages run after run) and solves it.
-MonteCarloRun run_monte_carlo_case(const Scenario& s, uint64_t seed, int index,
-                                   const MonteCarloOptions& opt, MemoryRunSink& scratch);
+MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int index,
+                                   const MonteCarloOptions& opt, sim::MemoryRunSink& scratch);
 
 /// Statistics of errors and sigmas; `separated` picks the method.
 ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated);
 
 /// The whole study, parallel over runs. Throws InputError for a bad
 /// scenario (found on the first run).
-MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt);
+MonteCarloResult run_monte_carlo(const sim::Scenario& s, const MonteCarloOptions& opt);
 
-}  // namespace rig::sim
+}  // namespace rig::studies

@@ -1,5 +1,5 @@
 // Monte-Carlo study; see montecarlo.h.
-#include "rig/sim/montecarlo.h"
+#include "rig/studies/montecarlo.h"
 
 #include <algorithm>
 #include <atomic>
@@ -12,17 +12,17 @@
 #include "rig/calib/systematic_solver.h"
 #include "rig/sim/record.h"
 
-namespace rig::sim {
+namespace rig::studies {
 
-MonteCarloRun run_monte_carlo_case(const Scenario& s, uint64_t seed, int index,
-                                   const MonteCarloOptions& opt, MemoryRunSink& sink) {
+MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int index,
+                                   const MonteCarloOptions& opt, sim::MemoryRunSink& sink) {
   MonteCarloRun out;
   out.index = index;
   out.seed = seed;
   sink.run.imu.clear();
   sink.run.table.clear();
   sink.run.steps.clear();
-  simulate(s, seed, sink);
+  sim::simulate(s, seed, sink);
   const ParamVec& truth = s.errors.k;
   SolveOptions so;
   so.threads = 1;  // parallel over runs instead
@@ -59,7 +59,7 @@ ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated) {
   return st;
 }
 
-MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt) {
+MonteCarloResult run_monte_carlo(const sim::Scenario& s, const MonteCarloOptions& opt) {
   validate(s, s.name);
   const auto t0 = std::chrono::steady_clock::now();
   MonteCarloResult res;
@@ -72,9 +72,9 @@ MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt
   int done = 0;
   std::exception_ptr error;
   // A little headroom: stop errors can lengthen a run by a few samples.
-  const auto expected = static_cast<size_t>(expected_imu_samples(s)) * 101 / 100 + 1000;
+  const auto expected = static_cast<size_t>(sim::expected_imu_samples(s)) * 101 / 100 + 1000;
   auto worker = [&]() {
-    MemoryRunSink scratch(expected);
+    sim::MemoryRunSink scratch(expected);
     for (;;) {
       const int i = next.fetch_add(1);
       if (i >= opt.runs || failed.load()) return;
@@ -103,4 +103,4 @@ MonteCarloResult run_monte_carlo(const Scenario& s, const MonteCarloOptions& opt
   return res;
 }
 
-}  // namespace rig::sim
+}  // namespace rig::studies

@@ -11,9 +11,9 @@
 #include <memory>
 #include <vector>
 
-#include "rig/calib/earth.h"
-#include "rig/calib/imu_errors.h"
-#include "rig/calib/run_format.h"
+#include "rig/base/earth.h"
+#include "rig/base/imu_errors.h"
+#include "rig/proto/run_format.h"
 
 namespace rig {
 

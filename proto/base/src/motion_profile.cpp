@@ -1,10 +1,10 @@
 // Trapezoidal motion planning; see motion_profile.h.
-#include "rig/sim/motion_profile.h"
+#include "rig/base/motion_profile.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace rig::sim {
+namespace rig {
 
 namespace {
 void push(PlannedProfile& p, double t0, double angle0, double rate0, double accel) {
@@ -75,4 +75,4 @@ void AxisTimeline::replace_from(double t, const PlannedProfile& p) {
   for (int i = 0; i < p.count; ++i) segs_.push_back(p.seg[i]);
 }
 
-}  // namespace rig::sim
+}  // namespace rig

@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "rig/calib/rotation.h"
-#include "rig/calib/units.h"
+#include "rig/base/rotation.h"
+#include "rig/base/units.h"
 
 namespace rig {
 

@@ -1,5 +1,5 @@
 // rig-run/1 reader and writer; see run_format.h.
-#include "rig/calib/run_format.h"
+#include "rig/proto/run_format.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "rig/calib/csv.h"
+#include "rig/proto/csv.h"
 
 namespace rig {
 namespace fs = std::filesystem;
@@ -27,12 +27,6 @@ bool parse_finite_double(std::string_view f, double& out) {
   if (*b == '+') ++b;  // from_chars does not take a leading '+'
   auto r = std::from_chars(b, f.data() + f.size(), out);
   return r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(out);
-}
-
-std::optional<int> param_index(std::string_view name) {
-  for (int i = 0; i < kNumParams; ++i)
-    if (kParamNames[i] == name) return i;
-  return std::nullopt;
 }
 
 namespace {

@@ -1,7 +1,8 @@
 // Calibration plans: positions of the turntable, each followed by
 // rotations. The equal-interval plan is computed from the regular
 // tetrahedron (paper Eq. 13-15); plan files (TOML) hold user sequences.
-// Shared by the emulator (rig_sim) and the daemon (rig_daemon). See
+// A file format (in rig_proto, namespace rig) shared by the emulator
+// (rig_sim), the daemon (rig_daemon) and rigcal plan (rig_calib). See
 // sim/README.md "Plans".
 #pragma once
 
@@ -11,15 +12,15 @@
 #include <string>
 #include <vector>
 
-#include "rig/calib/rotation.h"
-#include "rig/calib/table_axes.h"
-#include "rig/calib/units.h"
+#include "rig/base/rotation.h"
+#include "rig/base/table_axes.h"
+#include "rig/base/units.h"
 
-namespace rig::calib {
+namespace rig {
 
 /// One calibration step's motion: turn `axis` by a signed angle.
 struct PlanRotation {
-  int axis = Axis::outer;
+  int axis = base::Axis::outer;
   double angle_rad = 0.5 * kPi;  ///< signed turn (rad); + is the right-handed sense
   double rate_radps = 0.0;       ///< cruise rate (rad/s); 0 = the plan timing's rate
   double accel_radps2 = 0.0;     ///< accel (rad/s^2); 0 = the plan timing's accel
@@ -27,7 +28,7 @@ struct PlanRotation {
 
 /// A position (angles for some axes; absent = stay) and its rotations.
 struct PlanPosition {
-  std::array<std::optional<double>, kNumAxes> angle_rad{};  ///< outer, middle, inner (rad)
+  std::array<std::optional<double>, base::kNumAxes> angle_rad{};  ///< outer, middle, inner (rad)
   std::vector<PlanRotation> rotations;
 };
 
@@ -75,4 +76,4 @@ Plan read_plan_file(const std::filesystem::path& file);
 /// Same, from text; `where` names the source in messages.
 Plan parse_plan_text(const std::string& text, const std::string& where);
 
-}  // namespace rig::calib
+}  // namespace rig

@@ -1,17 +1,19 @@
-// The one strict TOML reader (calib/toml_section.h): every value error is an
+// The one strict TOML reader (rig/base/toml_section.h): every value error is an
 // InputError naming file:line and key, never a library exception.
 #include <gtest/gtest.h>
 
-#include "rig/calib/toml_section.h"
-#include "test_util.h"
+#include "rig/base/toml_section.h"
 
 using namespace rig;
-using rig::calib::detail::parse_toml;
-using rig::calib::detail::TomlSection;
 
 namespace {
 std::string error_of(const std::function<void()>& f) {
-  return rig::test::input_error_of(f);
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
 }
 }  // namespace
 
@@ -44,4 +46,33 @@ TEST(TomlSection, NonFiniteAndWrongTypesNameTheKey) {
             std::string::npos);
   EXPECT_NE(error_of([&] { s.number("d"); }).find("f.toml:4: d must be a number"),
             std::string::npos);
+}
+
+// GIVEN rigd's sections (bracketed key names, tables that may be absent,
+// bounds open below), read by the same reader as plan and scenario files
+// (rigd had its own, which gave no line for a bad value and took 2^53 + 1)
+// WHEN values are wrong
+// THEN file:line, "[table] key" and the fix are named
+TEST(TomlSection, BracketedSectionsOfRigdToml) {
+  const toml::table root =
+      parse_toml("[rig]\nimu_rate_hz = 0\nx = 9007199254740993\n", "rigd.toml");
+  TomlSection s(root.get_as<toml::table>("rig"), "rigd.toml", "rig", KeyNames::bracketed);
+  EXPECT_NE(
+      error_of([&] {
+        s.number_in("imu_rate_hz", 0, 10, "Hz", false);
+      }).find("rigd.toml:2: [rig] imu_rate_hz = 0 is out of range; use a value in (0, 10] Hz"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of([&] { s.number("x"); }).find("rigd.toml:3: [rig] x = 9007199254740993 is too large"),
+      std::string::npos);
+  const toml::table typo = parse_toml("[rig]\nimu_rat_hz = 5\n", "rigd.toml");
+  TomlSection t(typo.get_as<toml::table>("rig"), "rigd.toml", "rig", KeyNames::bracketed);
+  t.number("imu_rate_hz");
+  EXPECT_NE(error_of([&] { t.finish(); })
+                .find("rigd.toml:2: [rig] imu_rat_hz is not a known key; remove it or use one of: "
+                      "imu_rate_hz"),
+            std::string::npos);
+  TomlSection absent(root.get_as<toml::table>("site"), "rigd.toml", "site", KeyNames::bracketed);
+  EXPECT_FALSE(absent.number("latitude_deg").has_value());
+  EXPECT_NO_THROW(absent.finish());
 }

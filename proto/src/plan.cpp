@@ -1,14 +1,14 @@
 // Calibration plans; see plan.h and sim/README.md "Plans".
-#include "rig/calib/plan.h"
+#include "rig/proto/plan.h"
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 
-#include "rig/calib/toml_section.h"
+#include "rig/base/toml_section.h"
 
-namespace rig::calib {
+namespace rig {
 
 namespace {
 double wrap_2pi(double a) {
@@ -83,15 +83,14 @@ Plan equal_interval_plan() {
   for (const MiddleInner& s : equal_interval_angles()) {
     PlanPosition p;
     p.angle_rad = {0.0, s.alpha_rad, s.beta_rad};
-    p.rotations.assign(4, PlanRotation{Axis::outer, 0.5 * kPi, 0.0, 0.0});
+    p.rotations.assign(4, PlanRotation{base::Axis::outer, 0.5 * kPi, 0.0, 0.0});
     plan.positions.push_back(p);
   }
   return plan;
 }
 
 Plan parse_plan_text(const std::string& text, const std::string& file) {
-  using detail::TomlSection;
-  const toml::table root = detail::parse_toml(text, file);
+  const toml::table root = parse_toml(text, file);
   TomlSection top(root, file, "");
   Plan plan;
   plan.name = top.string("name").value_or("user plan");
@@ -101,14 +100,14 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
     throw InputError(file +
                      ": no [[position]] tables; a plan needs at least one position with "
                      "its [[position.rotation]] entries");
-  static const char* const kAxisNames[kNumAxes] = {"outer", "middle", "inner"};
+  static const char* const kAxisNames[base::kNumAxes] = {"outer", "middle", "inner"};
   int index = 0;
   for (const toml::node& pn : *positions) {
     const std::string pp = "position[" + std::to_string(++index) + "]";
     if (!pn.is_table()) throw InputError(file + ": " + pp + " must be a table; write [[position]]");
     TomlSection ps(*pn.as_table(), file, pp);
     PlanPosition pos;
-    for (int a = 0; a < kNumAxes; ++a)
+    for (int a = 0; a < base::kNumAxes; ++a)
       if (auto v = ps.number(std::string(kAxisNames[a]) + "_deg")) pos.angle_rad[a] = *v * kDeg;
     const toml::array* rots = ps.array("rotation");
     ps.finish();
@@ -122,7 +121,7 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
         PlanRotation r;
         const std::string axis = rs.string("axis").value_or("outer");
         r.axis = -1;
-        for (int a = 0; a < kNumAxes; ++a)
+        for (int a = 0; a < base::kNumAxes; ++a)
           if (axis == kAxisNames[a]) r.axis = a;
         if (r.axis < 0)
           rs.fail("axis", "= \"" + axis + "\" is unknown; use outer, middle or inner");
@@ -155,4 +154,4 @@ Plan read_plan_file(const std::filesystem::path& file) {
   return parse_plan_text(ss.str(), file.string());
 }
 
-}  // namespace rig::calib
+}  // namespace rig

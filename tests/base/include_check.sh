@@ -1,0 +1,52 @@
+#!/bin/bash
+# Checks that each library's sources include only the layers below it
+# (tests/base/layering.txt has the same picture for the link edges):
+#   include_check.sh SOURCE_ROOT
+# Prints each offending line as FILE:LINE: includes rig/LAYER/, not allowed
+# in FOLDER (allowed: ...) and exits 1.
+set -u
+root=${1:?usage: include_check.sh SOURCE_ROOT}
+cd "$root" || exit 2
+
+# folder (relative to the root) | layers its files may include
+rules=(
+  "proto/base|base"
+  "proto/src proto/include|base proto"
+  "calib/src calib/include|base proto calib"
+  "calib/studies|base proto calib sim studies"
+  "drivers/src drivers/include|base proto drivers"
+  "sim/src sim/include|base proto sim"
+  "sim/serve|base proto sim serve drivers"
+  "daemon/src daemon/include|base proto calib drivers daemon"
+)
+
+bad=0
+checked=0
+for rule in "${rules[@]}"; do
+  folders=${rule%%|*}
+  allowed=" ${rule#*|} "
+  for folder in $folders; do
+    [ -e "$folder" ] || { echo "include check: $folder does not exist (update $0)"; exit 2; }
+    while IFS= read -r hit; do
+      file=${hit%%:*}
+      rest=${hit#*:}
+      line=${rest%%:*}
+      text=${rest#*:}
+      layer=$(sed -E 's@.*#include "rig/([a-z_]+)/.*@\1@' <<<"$text")
+      path=rig/$layer/
+      # rig/sim/serve/ is the layer above rig/sim/.
+      [[ "$text" == *'"rig/sim/serve/'* ]] && layer=serve && path=rig/sim/serve/
+      if [[ "$allowed" != *" $layer "* ]]; then
+        echo "$file:$line: includes $path, not allowed in $folder (allowed: ${rule#*|})"
+        bad=1
+      fi
+    done < <(grep -rnHE '^[[:space:]]*#[[:space:]]*include[[:space:]]*"rig/' "$folder" \
+               --include='*.h' --include='*.cpp' --include='*.hpp' --include='*.cc')
+    checked=$((checked + $(find "$folder" -name '*.h' -o -name '*.cpp' | wc -l)))
+  done
+done
+if [ "$bad" != 0 ]; then
+  echo "include check: a library includes a layer it may not use; move the code down a layer"
+  exit 1
+fi
+echo "include check: $checked files, every rig/ include allowed"
