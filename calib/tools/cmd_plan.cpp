@@ -1,13 +1,16 @@
 // rigcal plan [--plan equal-interval|FILE] [--sigma-y2 1e-4]: the plan, the
-// rank and condition of its observation matrix, the predicted sigmas.
+// rank and condition of its observation matrix, the predicted sigmas. Phi
+// comes from the plan's nominal trajectory (rig/calib/plan_observation.h),
+// not from an emulated run: this command needs no emulator.
 #include <cmath>
 #include <cstdio>
 #include <memory>
 
 #include "commands.h"
+#include "rig/calib/least_squares.h"
+#include "rig/calib/plan_observation.h"
 #include "rig/calib/systematic_solver.h"
-#include "rig/sim/record.h"
-#include "rig/sim/scenario.h"
+#include "rig/proto/plan.h"
 
 namespace rig::rigcal {
 namespace {
@@ -51,24 +54,24 @@ double paper_eq42(int i) {
 }
 
 int cmd_plan(const PlanArgs& a) {
-  rig::sim::Scenario s = rig::sim::paper_scenario();
-  if (a.plan != "equal-interval") s.plan = rig::read_plan_file(a.plan);
-  s.errors = rig::ImuErrors{};
-  s.noise = rig::sim::ImuNoise{};
-  s.stop_error_sigma_rad = 0;
-  s.imu_rate_hz = 50;
-  s.timing.align_s = a.align_s;
-  s.timing.dwell_s = a.dwell_s;
-  s.timing.rate_radps = a.rate_dps * rig::kDeg;
-  s.site.latitude_rad = a.latitude_deg * rig::kDeg;
-  rig::sim::validate(s, "rigcal plan");
+  const rig::Plan plan =
+      a.plan == "equal-interval" ? rig::equal_interval_plan() : rig::read_plan_file(a.plan);
+  rig::PlanTiming timing;
+  timing.align_s = a.align_s;
+  timing.dwell_s = a.dwell_s;
+  timing.rate_radps = a.rate_dps * rig::kDeg;
+  // The paper's rig (horizontal table, the emulator's default axes); 50 Hz
+  // is plenty for Phi.
+  rig::NominalRig nominal;
+  nominal.info.site.latitude_rad = a.latitude_deg * rig::kDeg;
+  nominal.info.imu_rate_hz = 50;
   std::printf("plan %s: %d positions, %d steps (align %.0f s, dwell %.0f s, %.3g deg/s)\n",
-              s.plan.name.c_str(), static_cast<int>(s.plan.positions.size()), s.plan.step_count(),
+              plan.name.c_str(), static_cast<int>(plan.positions.size()), plan.step_count(),
               a.align_s, a.dwell_s, a.rate_dps);
   static const char* axis_name[] = {"outer", "middle", "inner"};
   int step = 0;
-  for (size_t p = 0; p < s.plan.positions.size(); ++p) {
-    const auto& pos = s.plan.positions[p];
+  for (size_t p = 0; p < plan.positions.size(); ++p) {
+    const auto& pos = plan.positions[p];
     std::printf("  position %zu:", p + 1);
     for (int ax = 0; ax < 3; ++ax)
       if (pos.angle_rad[ax])
@@ -78,13 +81,7 @@ int cmd_plan(const PlanArgs& a) {
       std::printf("    step %2d: turn %s by %+.1f deg\n", ++step, axis_name[r.axis],
                   r.angle_rad / rig::kDeg);
   }
-  // Phi from a noise-free, error-free emulated run of the plan.
-  rig::sim::MemoryRunSink sink(static_cast<size_t>(rig::sim::expected_imu_samples(s)));
-  rig::sim::simulate(s, 1, sink);
-  const auto steps = rig::observe_steps(sink.run, rig::Compensator(), rig::StepOptions{});
-  Eigen::MatrixXd Phi;
-  Eigen::VectorXd Y2;
-  rig::stack_observations(steps, Phi, Y2);
+  const Eigen::MatrixXd Phi = rig::plan_observation_matrix(plan, timing, nominal);
   const rig::LeastSquaresResult ls =
       rig::solve_least_squares(Phi, Eigen::VectorXd::Zero(Phi.rows()));
   std::printf("\nobservation matrix Phi: %d x 21, rank %d, condition %.4g (columns normalised)\n",

@@ -13,6 +13,7 @@ rules=(
   "proto/base|base"
   "proto/src proto/include|base proto"
   "calib/src calib/include|base proto calib"
+  "calib/tools/cmd_plan.cpp|base proto calib"
   "calib/studies|base proto calib sim studies"
   "drivers/src drivers/include|base proto drivers"
   "sim/src sim/include|base proto sim"

@@ -1,0 +1,43 @@
+// A plan's observation matrix Phi from its nominal trajectory, without the
+// emulator: the error-free, noise-free increments of the commanded motion
+// (each axis on its trapezoid, rig/base/motion_profile.h, exactly at its
+// targets) go through the solver's own step observation (observe_steps),
+// so `rigcal plan` reports the observability the solver will see.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+
+#include "rig/base/table_axes.h"
+#include "rig/base/units.h"
+#include "rig/calib/step_observation.h"
+#include "rig/proto/plan.h"
+#include "rig/proto/run_format.h"
+
+namespace rig {
+
+/// One axis of the nominal table; the plan's timing gives the rotations'
+/// rate and acceleration, these the position moves (and cap the rotations).
+struct NominalAxis {
+  double max_rate_radps = 20.0 * kDeg;    ///< (rad/s)
+  double max_accel_radps2 = 10.0 * kDeg;  ///< (rad/s^2)
+  bool soft_limited = false;              ///< false: slip rings, positions reached the short way
+};
+
+struct NominalRig {
+  RunInfo info;  ///< site, geometry, base azimuth, IMU rate of the run
+  std::array<NominalAxis, base::kNumAxes> axes{};
+};
+
+/// The plan run on an ideal rig: exact increments of the nominal trajectory
+/// (samples ending at k / imu_rate_hz) and the steps' windows, timed like
+/// rigd and the emulator run a plan (in position `timing.settle_s` after
+/// an axis stops, align_s after the position, dwell_s after each rotation).
+/// Throws InputError for a plan without rotations.
+Run nominal_run(const Plan& plan, const PlanTiming& timing, const NominalRig& rig);
+
+/// Phi (3 rows per step x 21) of the nominal run, by observe_steps.
+Eigen::MatrixXd plan_observation_matrix(const Plan& plan, const PlanTiming& timing,
+                                        const NominalRig& rig, const StepOptions& opt = {});
+
+}  // namespace rig
