@@ -33,7 +33,7 @@ for rule in "${rules[@]}"; do
       rest=${hit#*:}
       line=${rest%%:*}
       text=${rest#*:}
-      layer=$(sed -E 's@.*#include "rig/([a-z_]+)/.*@\1@' <<<"$text")
+      [[ "$text" =~ \"rig/([a-z_]+)/ ]] && layer=${BASH_REMATCH[1]}
       path=rig/$layer/
       # rig/sim/serve/ is the layer above rig/sim/.
       [[ "$text" == *'"rig/sim/serve/'* ]] && layer=serve && path=rig/sim/serve/
