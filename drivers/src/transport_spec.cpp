@@ -1,5 +1,6 @@
 #include "rig/drivers/transport_spec.h"
 
+#include <algorithm>
 #include <charconv>
 #include <vector>
 
@@ -51,6 +52,12 @@ constexpr std::string_view kRtuForm =
 constexpr std::string_view kCanopenForm =
     "canopen:CAN-TRANSPORT:outer=NODE,middle=NODE,inner=NODE (e.g. "
     "canopen:socketcand:127.0.0.1:29536:can0:outer=1,middle=2,inner=3)";
+constexpr std::string_view kScpiTcpForm = "scpi-tcp:HOST:PORT (e.g. scpi-tcp:127.0.0.1:5025)";
+constexpr std::string_view kScpiSerialForm =
+    "scpi-serial:DEVICE:BAUD (8N1; e.g. scpi-serial:/dev/ttyUSB0:115200)";
+constexpr long kSerialBauds[] = {1200,    2400,    4800,    9600,    19200,   38400,   57600,
+                                 115200,  230400,  460800,  500000,  576000,  921600,  1000000,
+                                 1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000};
 constexpr std::string_view kCanForm =
     "socketcan:IFACE, socketcand:HOST:PORT:BUS or virtual:NAME (e.g. "
     "socketcand:127.0.0.1:29536:can0)";
@@ -90,7 +97,32 @@ TurntableSpec parse_turntable_spec(std::string_view s) {
     return r;
   }
   fail(what, s, "unknown kind \"" + std::string(f[0]) + "\"",
-       std::string(kTcpForm) + ", " + std::string(kRtuForm) + " or " + std::string(kCanopenForm));
+       std::string(kTcpForm) + ", " + std::string(kRtuForm) + ", " + std::string(kScpiTcpForm) +
+           ", " + std::string(kScpiSerialForm) + " or " + std::string(kCanopenForm));
+}
+
+ScpiSpec parse_scpi_spec(std::string_view s) {
+  constexpr std::string_view what = "turntable transport";
+  const auto f = split(s, ':');
+  if (f[0] == "scpi-tcp") {
+    if (f.size() != 3) fail(what, s, "wrong number of fields", kScpiTcpForm);
+    need_host(what, s, f[1], kScpiTcpForm);
+    return ScpiTcpSpec{std::string(f[1]), parse_port(what, s, f[2], kScpiTcpForm)};
+  }
+  if (f[0] == "scpi-serial") {
+    if (f.size() != 3) fail(what, s, "wrong number of fields", kScpiSerialForm);
+    if (f[1].empty()) fail(what, s, "the device is empty", kScpiSerialForm);
+    long baud = 0;
+    if (!parse_int(f[2], baud) ||
+        std::find(std::begin(kSerialBauds), std::end(kSerialBauds), baud) == std::end(kSerialBauds))
+      fail(what, s,
+           "baud rate \"" + std::string(f[2]) +
+               "\" is not a standard rate (1200, 2400, ... 115200, 230400, ... 4000000)",
+           kScpiSerialForm);
+    return ScpiSerialSpec{std::string(f[1]), static_cast<int>(baud)};
+  }
+  parse_turntable_spec(s);  // names every form
+  fail(what, s, "not an SCPI transport", kScpiTcpForm);
 }
 
 CanSpec parse_can_spec(std::string_view s, std::string* rest) {
@@ -197,6 +229,13 @@ std::string to_string(const TurntableSpec& s) {
   const auto& r = std::get<ModbusRtuSpec>(s);
   return "modbus-rtu:" + r.device + ":" + std::to_string(r.baud) + ":" +
          std::to_string(r.data_bits) + r.parity + std::to_string(r.stop_bits);
+}
+
+std::string to_string(const ScpiSpec& s) {
+  if (auto* t = std::get_if<ScpiTcpSpec>(&s))
+    return "scpi-tcp:" + t->host + ":" + std::to_string(t->port);
+  const auto& r = std::get<ScpiSerialSpec>(s);
+  return "scpi-serial:" + r.device + ":" + std::to_string(r.baud);
 }
 
 std::string to_string(const CanSpec& s) {

@@ -3,6 +3,7 @@
 #include "rig/calib/run_format.h"  // rig::InputError
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/modbus_turntable.h"
+#include "rig/drivers/scpi_turntable.h"
 
 namespace rig::drivers {
 
@@ -34,18 +35,27 @@ std::unique_ptr<Turntable> open_canopen(std::string_view spec, const TurntableSe
   return std::make_unique<CanopenTurntable>(parse_canopen_spec(spec), o);
 }
 
+std::string check_scpi(std::string_view spec) {
+  return to_string(parse_scpi_spec(spec));
+}
+std::unique_ptr<Turntable> open_scpi(std::string_view spec, const TurntableSettings& s) {
+  ScpiOptions o;
+  o.poll_period = s.poll_period;
+  return std::make_unique<ScpiTurntable>(parse_scpi_spec(spec), o);
+}
+
 // One line per protocol.
 constexpr Driver kDrivers[] = {
-    {"modbus-tcp", check_modbus, open_modbus},
-    {"modbus-rtu", check_modbus, open_modbus},
-    {"canopen", check_canopen, open_canopen},
+    {"modbus-tcp", check_modbus, open_modbus}, {"modbus-rtu", check_modbus, open_modbus},
+    {"canopen", check_canopen, open_canopen},  {"scpi-tcp", check_scpi, open_scpi},
+    {"scpi-serial", check_scpi, open_scpi},
 };
 
 const Driver& driver_of(std::string_view spec) {
   const std::string_view prefix = spec.substr(0, spec.find(':'));
   for (const auto& d : kDrivers)
     if (d.prefix == prefix) return d;
-  // The Modbus parser names every form (Modbus and CANopen) in its message.
+  // The Modbus parser names every form (Modbus, SCPI and CANopen) in its message.
   parse_turntable_spec(spec);
   throw InputError("turntable transport \"" + std::string(spec) + "\": unknown kind");
 }

@@ -37,3 +37,10 @@ target_link_libraries(canopen_hil_tests PRIVATE rig_calib GTest::gtest GTest::gt
 target_compile_definitions(canopen_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(canopen_hil_tests rigd rigctl rigsim rigcal)
 gtest_discover_tests(canopen_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 LABELS slow)
+
+# SCPI turntable (issue 13): rigsim serve's SCPI table + rigd + rigctl, the full plan.
+add_executable(scpi_hil_tests scpi_hil_test.cpp)
+target_link_libraries(scpi_hil_tests PRIVATE rig_calib GTest::gtest GTest::gtest_main)
+target_compile_definitions(scpi_hil_tests PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(scpi_hil_tests rigd rigctl rigsim)
+gtest_discover_tests(scpi_hil_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 LABELS slow)

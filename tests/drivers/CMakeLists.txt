@@ -23,12 +23,17 @@ set_tests_properties(drivers_mbpoll_rtu_pty PROPERTIES TIMEOUT 60 SKIP_RETURN_CO
 rig_add_gtest(canopen_tests canopen_test.cpp)
 target_link_libraries(canopen_tests PRIVATE rig_drivers rig_sim_serve)
 
+# SCPI turntable (proto/scpi-turntable.md): codec, driver against the emulated
+# table over loopback TCP and a socat pty pair (skipped without socat).
+rig_add_gtest(scpi_tests scpi_test.cpp)
+target_link_libraries(scpi_tests PRIVATE rig_drivers rig_sim_serve)
+
 # The TurntableWorker through both protocols (stop lane, reconnect, stale
 # replies, fault causes) and the driver/emulator registries.
 rig_add_gtest(turntable_worker_tests turntable_worker_test.cpp)
 target_link_libraries(turntable_worker_tests PRIVATE rig_drivers rig_sim_serve)
 
-# Stop latency from stop_all() to the stop on the wire, both drivers, with
+# Stop latency from stop_all() to the stop on the wire, every driver, with
 # the other core busy: a measurement program (run by hand), not a test.
 add_executable(turntable_stop_latency turntable_stop_latency.cpp)
 target_link_libraries(turntable_stop_latency PRIVATE rig_drivers rig_sim_serve)

@@ -1,12 +1,13 @@
-// Stop latency of both turntable drivers, from rigd's decision (the
+// Stop latency of every turntable driver, from rigd's decision (the
 // stop_all() call) to the stop on the wire, over many trips with the other
 // core kept busy, idle and while another command waits on an axis that
 // does not answer. A measurement program, run by hand:
-//   turntable_stop_latency [trips]        (default 1000 per case)
+//   turntable_stop_latency [trips [modbus|canopen|scpi]]   (default 1000 per case, all)
 // Modbus TCP (loopback, the emulated slave): time to the table's
 // acknowledgement of the stop (an upper bound of "on the wire"). CANopen
 // (in-process bus, the emulated drives): time until a quick-stop
-// controlword is seen on the bus by another endpoint.
+// controlword is seen on the bus by another endpoint. SCPI TCP (loopback,
+// the emulated table): time to the table's answer on the stop link.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -14,6 +15,7 @@
 #include <cstdlib>
 #include <future>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -21,12 +23,14 @@
 #include "rig/calib/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/modbus_turntable.h"
+#include "rig/drivers/scpi_turntable.h"
 #include "rig/proto/canopen.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/scenario.h"
 #include "rig/sim/serve/cia402_drives.h"
 #include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/modbus_slave.h"
+#include "rig/sim/serve/scpi_serve.h"
 
 using namespace rig;
 using namespace rig::drivers;
@@ -159,6 +163,44 @@ void canopen(int trips) {
   report("CANopen, a move waiting on a silent drive: quick stop on the bus", waiting);
 }
 
+void scpi(int trips) {
+  sim::serve::SimTable table{sim::TurntableConfig{}, 1};
+  std::mutex m;
+  const auto t0 = Clock::now();
+  const std::string spec = "scpi-tcp:127.0.0.1:" + std::to_string(test_support::free_port());
+  sim::serve::ScpiServe serve(
+      spec, table, m, [t0] { return std::chrono::duration<double>(Clock::now() - t0).count(); });
+  serve.start();
+  ScpiOptions o;
+  o.poll_period = 10ms;
+  o.reply_timeout = 50ms;
+  o.watchdog_timeout = 0ms;
+  ScpiTurntable tt(parse_scpi_spec(spec), o);
+  tt.connect();
+  std::vector<double> idle, waiting;
+  for (int k = 0; k < trips; ++k) {
+    Done d;
+    const auto a = Clock::now();
+    tt.stop_all(d.cb());
+    idle.push_back(since_ms(a, d.f.get()));
+    std::this_thread::sleep_for(2ms);
+  }
+  report("SCPI TCP, polling every 10 ms: stop answered on the stop link", idle);
+  for (int k = 0; k < trips; ++k) {
+    // The move's line goes unanswered: it waits its 50 ms reply timeout.
+    serve.drop_next_mode_lines(1);
+    Done cmd, d;
+    tt.command_position(Axis::outer, (k % 2 ? 1 : -1) * kDeg, 5 * kDeg, cmd.cb());
+    std::this_thread::sleep_for(5ms);
+    const auto a = Clock::now();
+    tt.stop_all(d.cb());
+    waiting.push_back(since_ms(a, d.f.get()));
+    cmd.f.wait();
+    while (!tt.state().connected) std::this_thread::sleep_for(1ms);  // it reconnects
+  }
+  report("SCPI TCP, a move waiting on the table: stop answered", waiting);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -169,8 +211,10 @@ int main(int argc, char** argv) {
     while (!stop.load(std::memory_order_relaxed)) x = x + 1;
   });
   std::printf("stop latency, %d trips per case, one core kept busy:\n", trips);
-  modbus(trips);
-  canopen(trips);
+  const std::string only = argc > 2 ? argv[2] : "";
+  if (only.empty() || only == "modbus") modbus(trips);
+  if (only.empty() || only == "canopen") canopen(trips);
+  if (only.empty() || only == "scpi") scpi(trips);
   stop = true;
   burner.join();
   return 0;

@@ -285,12 +285,15 @@ TEST(TurntableRegistry, DriversAndEmulatorsListTheSamePrefixes) {
             nullptr);
   EXPECT_EQ(check_turntable_spec("modbus-rtu:/dev/ttyUSB0:115200:8N1"),
             "modbus-rtu:/dev/ttyUSB0:115200:8N1");
+  EXPECT_EQ(check_turntable_spec("scpi-tcp:127.0.0.1:5025"), "scpi-tcp:127.0.0.1:5025");
   try {
-    open_turntable("scpi-tcp:127.0.0.1:5025");
+    open_turntable("gpib:0:1");
     FAIL();
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("unknown kind \"scpi-tcp\""), std::string::npos) << m;
+    EXPECT_NE(m.find("unknown kind \"gpib\""), std::string::npos) << m;
     EXPECT_NE(m.find("canopen:"), std::string::npos) << m;
+    EXPECT_NE(m.find("scpi-tcp:HOST:PORT"), std::string::npos) << m;
+    EXPECT_NE(m.find("scpi-serial:DEVICE:BAUD"), std::string::npos) << m;
   }
 }

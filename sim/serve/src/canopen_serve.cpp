@@ -14,7 +14,7 @@ constexpr std::string_view kFaultForm =
     "silence:AXIS@T or emcy:AXIS:CODE@T with AXIS outer|middle|inner, CODE hex (0x4310), T "
     "simulated seconds (e.g. silence:inner@120, emcy:middle:0x4310@90)";
 [[noreturn]] void fail(std::string_view s, const std::string& why) {
-  throw InputError("--canopen-fault \"" + std::string(s) + "\": " + why + "; expected " +
+  throw InputError("--turntable-fault \"" + std::string(s) + "\": " + why + "; expected " +
                    std::string(kFaultForm));
 }
 }  // namespace

@@ -43,7 +43,7 @@ struct ServeArgs {
   std::string word_order = "high-first";
   std::string truth_out;
   double duration_s = 0.0;
-  std::vector<std::string> canopen_faults;  ///< --canopen-fault, see canopen_serve.h
+  std::vector<std::string> turntable_faults;  ///< --turntable-fault: canopen_serve.h, scpi_serve.h
   std::string gpio;  ///< rig-gpio/1 listen address ("" = no GPIO lines served)
 };
 
@@ -83,7 +83,7 @@ int run_serve(const ServeArgs& a) {
   // The turntable of the protocol the transport string names (the Modbus
   // slave, CiA 402 drives on a CAN bus, ...).
   auto turntable = open_emulated_turntable(
-      a.turntable, {table, table_mutex, sim_now, a.imu, *bus, *order, a.canopen_faults});
+      a.turntable, {table, table_mutex, sim_now, a.imu, *bus, *order, a.turntable_faults});
   turntable->start();
   PublisherOptions po;
   po.rate_hz = s.imu_rate_hz;
@@ -162,7 +162,9 @@ ServeCommand add_serve_command(CLI::App& app) {
                   "turntable transport: modbus-tcp:HOST:PORT (listen), "
                   "modbus-rtu:DEVICE:BAUD:8N1 (e.g. one end of a pty pair) or "
                   "canopen:<CAN transport>:outer=N,middle=N,inner=N (three CiA 402 drives, "
-                  "proto/canopen-turntable.md; the same bus as --imu is shared)")
+                  "proto/canopen-turntable.md; the same bus as --imu is shared), "
+                  "scpi-tcp:HOST:PORT or scpi-serial:DEVICE:BAUD (the SCPI command tree, "
+                  "proto/scpi-turntable.md)")
       ->capture_default_str();
   sub->add_option("--imu", args->imu,
                   "IMU transport: socketcand:HOST:PORT:BUS (a socketcand server), "
@@ -190,9 +192,11 @@ ServeCommand add_serve_command(CLI::App& app) {
                   "serve the rig's GPIO lines (e-stop, interlock, ready) on HOST:PORT, protocol "
                   "rig-gpio/1 (proto/gpio-tcp.md); rigd reads them with gpio = \"sim:HOST:PORT\", "
                   "`rigsim gpio HOST:PORT --estop on` drives them");
-  sub->add_option("--canopen-fault", args->canopen_faults,
-                  "with a canopen: turntable, inject a drive fault at a simulated time: "
-                  "silence:AXIS@T (power lost) or emcy:AXIS:CODE@T (repeatable)");
+  sub->add_option("--turntable-fault,--canopen-fault", args->turntable_faults,
+                  "inject a turntable fault at a simulated time (repeatable). canopen: "
+                  "silence:AXIS@T (power lost) or emcy:AXIS:CODE@T; scpi-: estop@T, "
+                  "interlock-open@T, silence:AXIS@T, mute@T, garbage@T, error:CODE@T, "
+                  "idn:MODEL@T");
   return {sub, [args] { return run_serve(*args); }};
 }
 

@@ -4,6 +4,7 @@
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/sim/serve/canopen_serve.h"
 #include "rig/sim/serve/modbus_slave.h"
+#include "rig/sim/serve/scpi_serve.h"
 
 namespace rig::sim::serve {
 
@@ -14,7 +15,8 @@ class ModbusTable final : public EmulatedTurntable {
   ModbusTable(std::string_view spec, EmulatedTurntableContext& c)
       : slave_(c.table, c.table_mutex, c.sim_now_s, drivers::parse_turntable_spec(spec),
                SlaveOptions{c.word_order, 1}) {
-    if (!c.faults.empty()) throw InputError("--canopen-fault needs a canopen: --turntable");
+    if (!c.faults.empty())
+      throw InputError("--turntable-fault needs a canopen: or scpi- --turntable");
   }
   void start() override { slave_.start(); }
   void stop() override { slave_.stop(); }
@@ -44,6 +46,24 @@ class CanopenTable final : public EmulatedTurntable {
   CanopenServe drives_;
 };
 
+class ScpiTable final : public EmulatedTurntable {
+ public:
+  ScpiTable(std::string_view spec, EmulatedTurntableContext& c)
+      : table_(spec, c.table, c.table_mutex, c.sim_now_s, faults(c)) {}
+  void start() override { table_.start(); }
+  void stop() override { table_.stop(); }
+  void poll(double t_s) override { table_.poll(t_s); }
+  std::string summary() const override { return table_.summary(); }
+
+ private:
+  static std::vector<ScpiFault> faults(const EmulatedTurntableContext& c) {
+    std::vector<ScpiFault> out;
+    for (const auto& f : c.faults) out.push_back(parse_scpi_fault(f));
+    return out;
+  }
+  ScpiServe table_;
+};
+
 struct Emulator {
   std::string_view prefix;
   std::unique_ptr<EmulatedTurntable> (*open)(std::string_view spec, EmulatedTurntableContext& c);
@@ -56,9 +76,9 @@ std::unique_ptr<EmulatedTurntable> make(std::string_view spec, EmulatedTurntable
 
 // One line per protocol, as in drivers/src/turntable_registry.cpp.
 constexpr Emulator kEmulators[] = {
-    {"modbus-tcp", make<ModbusTable>},
-    {"modbus-rtu", make<ModbusTable>},
-    {"canopen", make<CanopenTable>},
+    {"modbus-tcp", make<ModbusTable>}, {"modbus-rtu", make<ModbusTable>},
+    {"canopen", make<CanopenTable>},   {"scpi-tcp", make<ScpiTable>},
+    {"scpi-serial", make<ScpiTable>},
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Transport strings of rigd's configuration, parsed into typed specs.
 // Accepted exactly (issue 6):
 //   turntable:  modbus-tcp:HOST:PORT          modbus-rtu:DEVICE:BAUD:8N1
+//               scpi-tcp:HOST:PORT            scpi-serial:DEVICE:BAUD  (8N1)
 //   CAN:        socketcan:IFACE               socketcand:HOST:PORT:BUS
 //               virtual:NAME  (in-process bus, tests)
 //   GPIO:       none | emulated | gpiochipN:estop=17,interlock=18,ready=20
@@ -27,6 +28,16 @@ struct ModbusRtuSpec {
   int stop_bits = 1;
 };
 using TurntableSpec = std::variant<ModbusTcpSpec, ModbusRtuSpec>;
+
+struct ScpiTcpSpec {
+  std::string host;
+  uint16_t port = 5025;
+};
+struct ScpiSerialSpec {
+  std::string device;  ///< serial device or a pty
+  int baud = 115200;   ///< a standard rate (termios), 8N1
+};
+using ScpiSpec = std::variant<ScpiTcpSpec, ScpiSerialSpec>;
 
 struct SocketCanSpec {
   std::string iface;  ///< e.g. can0, vcan0
@@ -57,6 +68,7 @@ struct GpioSpec {
 };
 
 TurntableSpec parse_turntable_spec(std::string_view s);
+ScpiSpec parse_scpi_spec(std::string_view s);
 /// Parses a CAN transport. With `rest` non-null, text after the transport's
 /// own fields (":...") is returned there instead of being an error (the
 /// canopen driver puts its node list behind the transport).
@@ -64,6 +76,7 @@ CanSpec parse_can_spec(std::string_view s, std::string* rest = nullptr);
 GpioSpec parse_gpio_spec(std::string_view s);
 
 std::string to_string(const TurntableSpec& s);
+std::string to_string(const ScpiSpec& s);
 std::string to_string(const CanSpec& s);
 std::string to_string(const GpioSpec& s);
 

@@ -22,7 +22,8 @@ struct TurntableSettings {
   std::function<void(const std::string&)> log;
 };
 
-/// The registered prefixes ("modbus-tcp", "modbus-rtu", "canopen"), in order.
+/// The registered prefixes ("modbus-tcp", "modbus-rtu", "canopen", "scpi-tcp",
+/// "scpi-serial"), in order.
 std::vector<std::string> turntable_prefixes();
 /// Checks a transport string without opening anything; returns it in its
 /// canonical form. Throws InputError naming the string, the fault and

@@ -38,7 +38,7 @@ struct EmulatedTurntableContext {
   std::string_view imu_spec;  ///< the IMU's serving end (a CAN turntable may share its bus)
   drivers::CanTransport& imu_bus;
   proto::WordOrder word_order = proto::WordOrder::high_first;  ///< Modbus
-  std::vector<std::string> faults;  ///< --canopen-fault strings (protocols that inject faults)
+  std::vector<std::string> faults;  ///< --turntable-fault strings (protocols that inject faults)
 };
 
 /// The registered prefixes, in the drivers' order.
