@@ -275,6 +275,7 @@ class ScpiProtocol final : public TurntableProtocol {
     stop_.close();
     cmd_.close();
     identified_ = false;
+    reply_owed_ = false;
   }
 
   void poll(Clock::time_point) override {
@@ -410,12 +411,39 @@ class ScpiProtocol final : public TurntableProtocol {
     return t;
   }
 
-  std::string await_reply(const std::string& step, const std::string& line) {
-    const auto r = cmd_.read_line(Clock::now() + timeout_for(line.size()), what_ + ": " + step);
-    if (!r)
-      throw LinkError(what_ + ": " + step + ": no reply to " + shown(line) + " within " +
-                      ms(timeout_for(line.size())));
-    return *r;
+  /// The reply to `line`. `cancellable`: a raised stop ends the wait (the
+  /// reply is then owed: resync() before the next line).
+  std::string await_reply(const std::string& step, const std::string& line,
+                          bool cancellable = false) {
+    const auto timeout = timeout_for(line.size());
+    const auto deadline = Clock::now() + timeout;
+    const std::string where = what_ + ": " + step;
+    for (;;) {
+      const auto until =
+          cancellable ? std::min(deadline, Clock::now() + std::chrono::milliseconds(5)) : deadline;
+      if (auto r = cmd_.read_line(until, where)) return *r;
+      if (cancellable && link_ && link_->stop_raised()) {
+        reply_owed_ = true;
+        throw StopRaised(where + ": cancelled by stop all (no reply yet to " + shown(line) + ")");
+      }
+      if (Clock::now() >= deadline)
+        throw LinkError(where + ": no reply to " + shown(line) + " within " + ms(timeout));
+    }
+  }
+
+  /// Puts the command link back in step after a wait a stop cut short: TCP
+  /// opens a new connection (the late reply goes with the old one; the
+  /// table's settings stay); a serial line waits one timeout for the late
+  /// reply and drops it.
+  void resync(const std::string& step) {
+    reply_owed_ = false;
+    const std::string where = what_ + ": " + step;
+    if (auto* t = std::get_if<ScpiTcpSpec>(&spec_)) {
+      std::lock_guard w(write_m_);
+      cmd_.open_tcp(*t, opt_.connect_timeout, where + ": new command link");
+      return;
+    }
+    (void)cmd_.read_line(Clock::now() + timeout_for(0), where);
   }
 
   /// Sends `units` and :SYSTEM:ERROR? as one line; returns the replies of
@@ -426,6 +454,7 @@ class ScpiProtocol final : public TurntableProtocol {
                                     size_t queries, bool cancellable = true) {
     if (cancellable && link_ && link_->stop_raised())
       throw StopRaised(what_ + ": " + step + ": cancelled by stop all");
+    if (reply_owed_) resync(step);
     std::vector<std::string> sent = units;
     units.emplace_back(scpi::kErrorQuery);
     const std::string l = scpi::line(units);
@@ -435,7 +464,7 @@ class ScpiProtocol final : public TurntableProtocol {
       std::lock_guard w(write_m_);
       cmd_.send(l, what_ + ": " + step);
     }
-    const std::string reply = await_reply(step, l);
+    const std::string reply = await_reply(step, l, cancellable);
     std::vector<std::string_view> r;
     try {
       r = scpi::split_units(reply);
@@ -472,6 +501,7 @@ class ScpiProtocol final : public TurntableProtocol {
   std::mutex stop_m_;   ///< the stop lane's stop_
   Stream cmd_, stop_;
   bool identified_ = false;  ///< the table on cmd_ passed *IDN? (a stop at close is for it)
+  bool reply_owed_ = false;  ///< a stop cut a wait short: the reply to that line may still come
   TurntableState reading_;
 };
 

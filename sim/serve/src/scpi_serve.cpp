@@ -146,6 +146,8 @@ struct ScpiServe::Impl {
   bool muted = false, garble_next = false;
   int drop_mode_lines = 0;
   std::vector<scpi::ErrorEntry> injected;
+  std::atomic<int> stall_ms{0};
+  Stops stops;  ///< under hook_m
   std::string model{kModel};
   bool speaks = true;
 
@@ -213,8 +215,10 @@ struct ScpiServe::Impl {
         ::cfmakeraw(&tio);
         ::tcsetattr(serial_fd, TCSANOW, &tio);
       }
+      ::tcflush(serial_fd, TCIFLUSH);  // lines sent while nobody served are gone
       clients.push_back({serial_fd, false, {}, {}});
     }
+    stopping = false;
     thread = std::thread([this] { run(); });
   }
 
@@ -244,6 +248,8 @@ struct ScpiServe::Impl {
 
   void run() {
     while (!stopping) {
+      if (const int ms = stall_ms.exchange(0); ms > 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(ms));
       check_watchdog();
       std::vector<pollfd> fds;
       if (listen_fd >= 0) fds.push_back({listen_fd, POLLIN, 0});
@@ -348,7 +354,7 @@ struct ScpiServe::Impl {
       for (const auto& u : units) {
         if (!u.header.empty() && scpi::keyword_matches(u.header[0], "MODE")) mode_line = true;
         if (scpi::header_is(u, "READ:AXIS")) poll_line = true;
-        if (silenced_axis >= 0 && axis_header(u) && !u.params.empty() &&
+        if (silenced_axis >= 0 && !u.query && axis_header(u) && !u.params.empty() &&
             u.params[0] == std::to_string(silenced_axis + 1))
           silent = true;
       }
@@ -485,6 +491,9 @@ struct ScpiServe::Impl {
         wd_ms = static_cast<int>(ms);
     } else if (is("STOP:ALL")) {
       table.stop_all(0);
+      std::lock_guard h(hook_m);
+      ++stops.count;
+      stops.last = std::chrono::steady_clock::now();
     } else if (is("FAULT:CLEAR")) {
       for (int a = 0; a < 3; ++a) reading(a);  // a faulted axis stays disarmed after the clear
       wd_lapsed = false;
@@ -632,6 +641,15 @@ void ScpiServe::apply(const ScpiFault& f) {
 void ScpiServe::drop_next_mode_lines(int n) {
   std::lock_guard h(impl_->hook_m);
   impl_->drop_mode_lines = n;
+}
+
+void ScpiServe::stall_for(int ms) {
+  impl_->stall_ms = ms;
+}
+
+ScpiServe::Stops ScpiServe::stops() const {
+  std::lock_guard h(impl_->hook_m);
+  return impl_->stops;
 }
 
 void ScpiServe::poll(double t_s) {

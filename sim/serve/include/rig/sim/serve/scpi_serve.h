@@ -6,6 +6,7 @@
 // communication watchdog runs on wall time.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -21,7 +22,7 @@ namespace rig::sim::serve {
 /// A fault to inject at simulated time at_s (--turntable-fault):
 ///   estop@T             the table's e-stop asserts (latched until restart)
 ///   interlock-open@T    the door interlock opens (latched until restart)
-///   silence:AXIS@T      the axis' drive goes silent: lines naming it go unanswered
+///   silence:AXIS@T      the axis' drive goes silent: lines commanding it go unanswered
 ///   mute@T              the controller hangs: nothing is answered any more
 ///   garbage@T           the next reply to a command line (no :READ:AXIS?) is garbled
 ///   error:CODE@T        an entry CODE,"Injected fault" in every error queue
@@ -57,6 +58,15 @@ class ScpiServe {
   void apply(const ScpiFault& f);
   /// The next `n` lines with a :MODE: unit go unanswered and are not executed.
   void drop_next_mode_lines(int n);
+  /// The table stops serving for `ms` (as under SIGSTOP; its watchdog does
+  /// not hear the master), then answers what queued up meanwhile.
+  void stall_for(int ms);
+  /// :STOP:ALL units received so far, and the host time of the last one.
+  struct Stops {
+    uint64_t count = 0;
+    std::chrono::steady_clock::time_point last{};
+  };
+  Stops stops() const;
 
  private:
   struct Impl;

@@ -1,0 +1,155 @@
+// The SCPI turntable (proto/scpi-turntable.md) for the conformance suite:
+// the emulated table (SimTable) behind the SCPI server (scpi_serve.h), on
+// loopback TCP ("scpi_tcp") and on a socat pty pair ("scpi_serial").
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <mutex>
+
+#include "../loopback_port.h"
+#include "conformance_rig.h"
+#include "rig/drivers/scpi_turntable.h"
+#include "rig/proto/modbus_map.h"
+#include "rig/sim/serve/emulated_rig.h"
+#include "rig/sim/serve/scpi_serve.h"
+#include "test_util.h"
+
+namespace rig::conformance {
+namespace {
+
+using drivers::Axis;
+using drivers::FaultCause;
+using namespace std::chrono_literals;
+
+/// What both SCPI rigs share: the table, the server and the hooks.
+class ScpiRig : public ConformanceRig {
+ public:
+  std::string identification_contains() const override { return "rig-scpi-turntable/1"; }
+  bool has_table_flags() const override { return true; }
+  std::chrono::milliseconds watchdog_timeout() const override {
+    return drivers::ScpiOptions{}.watchdog_timeout;  // what open_turntable arms
+  }
+  std::string estop(bool asserted) override {
+    std::lock_guard lk(m_);
+    table_.set_estop(asserted);
+    return "";
+  }
+  std::string interlock(bool closed) override {
+    std::lock_guard lk(m_);
+    table_.set_interlock(closed);
+    return "";
+  }
+  std::string mute_axis(Axis a) override {
+    sim::serve::ScpiFault f;
+    f.kind = sim::serve::ScpiFault::Kind::silence;
+    f.axis = static_cast<int>(a);
+    serve_->apply(f);
+    return "";
+  }
+  /// The server stops (TCP: its connections close; serial: nobody reads
+  /// the line) and comes back with the table's state.
+  std::string drop_link() override {
+    serve_->stop();
+    return "";
+  }
+  std::string restore_link() override {
+    serve_->start();
+    return "";
+  }
+  std::string raise_fault(Axis a, FaultCause cause, uint16_t& raw_code) override {
+    // The emulated table reports the sim's soft limit as code 6 (travel limit).
+    const int sim_code = cause == FaultCause::drive_fault ? proto::mb::kFaultDrive
+                         : cause == FaultCause::limit     ? sim::kFaultSoftLimit
+                                                          : 0;
+    if (sim_code == 0) return "the emulated SCPI table raises drive faults and limits only";
+    std::lock_guard lk(m_);
+    table_.turntable().inject_fault(static_cast<int>(a), sim_code);
+    raw_code = cause == FaultCause::limit ? 6 : static_cast<uint16_t>(sim_code);
+    return "";
+  }
+  std::string lapse_watchdog() override {
+    serve_->stall_for(static_cast<int>(watchdog_timeout().count()) + 300);
+    return "";
+  }
+  AxisTruth truth(Axis a) override {
+    std::lock_guard lk(m_);
+    const int i = static_cast<int>(a);
+    return {table_.true_angles_rad()[i], table_.turntable().true_rates(table_.now_s())[i]};
+  }
+  StopsSeen stops_seen() override {
+    const auto s = serve_->stops();
+    return {s.count, s.last};
+  }
+
+ protected:
+  void start_server(const std::string& serve_spec) {
+    serve_ = std::make_unique<sim::serve::ScpiServe>(serve_spec, table_, m_, [this] {
+      return kTimeScale * std::chrono::duration<double>(Clock::now() - t0_).count();
+    });
+    serve_->start();
+  }
+  static constexpr double kTimeScale = 20.0;  ///< simulated s per wall s
+  sim::serve::SimTable table_{sim::TurntableConfig{}, 1};
+  std::mutex m_;
+  Clock::time_point t0_ = Clock::now();
+  std::unique_ptr<sim::serve::ScpiServe> serve_;
+};
+
+class ScpiTcpRig final : public ScpiRig {
+ public:
+  std::string start() override {
+    start_server(spec_);
+    return "";
+  }
+  std::string spec() const override { return spec_; }
+
+ private:
+  std::string spec_ = "scpi-tcp:127.0.0.1:" + std::to_string(test_support::free_port());
+};
+
+/// A socat pty pair, the server on one end, the driver on the other.
+class ScpiSerialRig final : public ScpiRig {
+ public:
+  ~ScpiSerialRig() override {
+    serve_.reset();
+    if (socat_ > 0) {
+      kill(socat_, SIGTERM);
+      waitpid(socat_, nullptr, 0);
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  std::string start() override {
+    if (access("/usr/bin/socat", X_OK) != 0) return "socat not installed (/usr/bin/socat)";
+    std::filesystem::create_directories(dir_);
+    socat_ = fork();
+    if (socat_ == 0) {
+      execl("/usr/bin/socat", "socat", ("pty,raw,echo=0,link=" + dir_ + "/a").c_str(),
+            ("pty,raw,echo=0,link=" + dir_ + "/b").c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    if (!test::wait_for(
+            [&] {
+              return std::filesystem::exists(dir_ + "/a") && std::filesystem::exists(dir_ + "/b");
+            },
+            5s))
+      throw std::runtime_error("socat did not create the pty pair in " + dir_);
+    start_server("scpi-serial:" + dir_ + "/a:115200");
+    return "";
+  }
+  std::string spec() const override { return "scpi-serial:" + dir_ + "/b:115200"; }
+
+ private:
+  std::string dir_ = "/tmp/rig-conformance-scpi-" + std::to_string(getpid()) + "-" +
+                     std::to_string(test_support::free_port());
+  pid_t socat_ = -1;
+};
+
+const ConformanceRigRegistrar kTcp("scpi_tcp", [] { return std::make_unique<ScpiTcpRig>(); });
+const ConformanceRigRegistrar kSerial("scpi_serial",
+                                      [] { return std::make_unique<ScpiSerialRig>(); });
+
+}  // namespace
+}  // namespace rig::conformance
