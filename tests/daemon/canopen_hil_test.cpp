@@ -10,16 +10,6 @@
 namespace rig::daemon::test {
 namespace {
 
-json wait_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
-}
-
 // GIVEN the emulated rig with the paper's Table 2 errors, its turntable on CANopen
 // WHEN rigctl starts the 16-step plan and watches it
 // THEN the watch exits 0, the IMU stream sharing the bus has no gaps, and
@@ -52,13 +42,7 @@ TEST(CanopenHil, FullPlanCalibratesWithinSigma) {
   const Calibration cal = read_calibration(dir / "calibration.json");
   const Calibration truth = read_calibration(rig.dir / "truth.json");
   ASSERT_TRUE(cal.has_sigma);
-  double worst_z = 0;
-  for (int i = 0; i < kNumParams; ++i) {
-    const double z = (cal.parameters.k[i] - truth.parameters.k[i]) / cal.sigma[i];
-    worst_z = std::max(worst_z, std::abs(z));
-    EXPECT_LT(std::abs(z), 4.5) << kParamNames[i] << " est " << cal.parameters.k[i] << " truth "
-                                << truth.parameters.k[i] << " sigma " << cal.sigma[i];
-  }
+  const double worst_z = expect_terms_within_sigma(cal, truth, 4.5);
   const json oc = json::parse(slurp(dir / "outcome.json"));
   EXPECT_EQ(oc["state"], "completed");
   EXPECT_EQ(oc["stream"]["gaps"], 0);

@@ -3,7 +3,10 @@
 // bus with the IMU, and rigd configured for it. Loopback only.
 #pragma once
 
+#include <sstream>
+
 #include "daemon_test_util.h"
+#include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {
 
@@ -38,6 +41,35 @@ struct CanopenRig : RigFixture {
       << "[control]\nunix = \"" << socket().string() << "\"\n";
   }
 };
+
+/// The run's outcome.json once the end-of-run solve has landed in it.
+inline json wait_outcome(const fs::path& dir) {
+  json oc;
+  for (int i = 0; i < 500; ++i) {
+    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
+    if (oc.is_object() && oc.value("solve", "") != "pending") break;
+    std::this_thread::sleep_for(20ms);
+  }
+  return oc;
+}
+
+/// Expects every calibrated term within `max_z` sigma of the truth; returns
+/// the worst |z| and, in `terms`, each term's z ("dKax 0.63 ...").
+inline double expect_terms_within_sigma(const Calibration& cal, const Calibration& truth,
+                                        double max_z, std::string* terms = nullptr) {
+  double worst_z = 0;
+  std::ostringstream o;
+  o.precision(2);
+  for (int i = 0; i < kNumParams; ++i) {
+    const double z = (cal.parameters.k[i] - truth.parameters.k[i]) / cal.sigma[i];
+    worst_z = std::max(worst_z, std::abs(z));
+    o << (i ? " " : "") << kParamNames[i] << ' ' << std::fixed << z;
+    EXPECT_LT(std::abs(z), max_z) << kParamNames[i] << " est " << cal.parameters.k[i] << " truth "
+                                  << truth.parameters.k[i] << " sigma " << cal.sigma[i];
+  }
+  if (terms) *terms = o.str();
+  return worst_z;
+}
 
 inline std::string newest_run_id(const fs::path& runs) {
   std::string best;

@@ -193,6 +193,9 @@ struct RigFixture {
   std::string plan_extra;  ///< extra [plan] lines
   std::string rig_extra;   ///< extra [rig] lines
   std::string control_extra;
+  /// The turntable transport (the emulator serves it, rigd drives it); "" =
+  /// Modbus TCP on modbus_port.
+  std::string turntable_spec;
   std::unique_ptr<Process> emulator, rigd;
 
   explicit RigFixture(const std::string& tag) : dir(make_temp_dir(tag)) {
@@ -206,6 +209,10 @@ struct RigFixture {
     if (!::testing::Test::HasFailure()) fs::remove_all(dir, ec);
   }
   fs::path socket() const { return dir / "rigd.sock"; }
+  std::string turntable() const {
+    return turntable_spec.empty() ? "modbus-tcp:127.0.0.1:" + std::to_string(modbus_port)
+                                  : turntable_spec;
+  }
   std::string gpio_address() const { return "127.0.0.1:" + std::to_string(gpio_port); }
   /// `rigsim gpio ADDRESS args...` against the emulator's lines.
   std::pair<int, std::string> rigsim_gpio(const std::vector<std::string>& args) {
@@ -220,7 +227,7 @@ struct RigFixture {
     std::vector<std::string> a = {
         bin("rigsim"),  "serve",
         "--scenario",   "paper",
-        "--modbus",     "modbus-tcp:127.0.0.1:" + std::to_string(modbus_port),
+        "--modbus",     turntable(),
         "--imu",        "socketcand:127.0.0.1:" + std::to_string(can_port) + ":can0",
         "--time-scale", std::to_string(time_scale),
         "--imu-rate",   std::to_string(imu_rate_hz),
@@ -236,7 +243,7 @@ struct RigFixture {
   }
   void write_config() {
     std::ofstream o(config());
-    o << "[rig]\nturntable = \"modbus-tcp:127.0.0.1:" << modbus_port << "\"\n"
+    o << "[rig]\nturntable = \"" << turntable() << "\"\n"
       << "imu = \"socketcand:127.0.0.1:" << can_port << ":can0\"\n"
       << "gpio = \"" << (gpio_port > 0 ? "sim:" + gpio_address() : std::string("emulated"))
       << "\"\nimu_rate_hz = " << imu_rate_hz << "\n"

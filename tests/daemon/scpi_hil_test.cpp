@@ -4,51 +4,19 @@
 // windows, 100 Hz IMU. Then an e-stop from the table mid-run.
 #include <cmath>
 #include <regex>
-#include <sstream>
 
-#include "canopen_rig.h"  // newest_run_id
+#include "canopen_rig.h"  // newest_run_id, wait_outcome, expect_terms_within_sigma
 #include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {
 namespace {
 
-/// The Modbus rig of daemon_test_util.h with its turntable on SCPI.
+/// The rig of daemon_test_util.h with its turntable on SCPI over loopback TCP.
 struct ScpiRig : RigFixture {
-  explicit ScpiRig(const std::string& tag) : RigFixture(tag) {}
-  std::string turntable() const { return "scpi-tcp:127.0.0.1:" + std::to_string(modbus_port); }
-  void start_scpi_emulator(const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> a = {
-        bin("rigsim"),  "serve",
-        "--scenario",   "paper",
-        "--turntable",  turntable(),
-        "--imu",        "socketcand:127.0.0.1:" + std::to_string(can_port) + ":can0",
-        "--time-scale", std::to_string(time_scale),
-        "--imu-rate",   std::to_string(imu_rate_hz),
-        "--truth-out",  (dir / "truth.json").string()};
-    a.insert(a.end(), extra.begin(), extra.end());
-    emulator = std::make_unique<Process>(a, dir / "emulator.log");
-    for (int i = 0; i < 200 && !fs::exists(dir / "truth.json"); ++i)
-      std::this_thread::sleep_for(10ms);
-  }
-  /// rigd's configuration of the Modbus rig with the SCPI transport.
-  void write_scpi_config() {
-    write_config();
-    std::string text = slurp(config());
-    const std::string modbus = "modbus-tcp:127.0.0.1:" + std::to_string(modbus_port);
-    text.replace(text.find(modbus), modbus.size(), turntable());
-    std::ofstream(config()) << text;
+  explicit ScpiRig(const std::string& tag) : RigFixture(tag) {
+    turntable_spec = "scpi-tcp:127.0.0.1:" + std::to_string(modbus_port);
   }
 };
-
-json wait_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
-}
 
 // GIVEN the emulated rig with the paper's Table 2 errors, its turntable on SCPI
 // WHEN rigctl starts the 16-step plan and watches it
@@ -56,8 +24,7 @@ json wait_outcome(const fs::path& dir) {
 //      is within 4.5 sigma of the emulator's truth
 TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
   ScpiRig rig("scpi-hil-full");
-  rig.start_scpi_emulator();
-  rig.write_scpi_config();
+  rig.start_emulator();
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output() << rig.emulator->output();
   EXPECT_NE(rig.rigd->output().find("RIGSIM-SCPI-3"), std::string::npos) << rig.rigd->output();
@@ -79,17 +46,8 @@ TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
   const Calibration cal = read_calibration(dir / "calibration.json");
   const Calibration truth = read_calibration(rig.dir / "truth.json");
   ASSERT_TRUE(cal.has_sigma);
-  double worst_z = 0;
-  std::ostringstream terms;
-  for (int i = 0; i < kNumParams; ++i) {
-    const double z = (cal.parameters.k[i] - truth.parameters.k[i]) / cal.sigma[i];
-    worst_z = std::max(worst_z, std::abs(z));
-    terms << ' ' << kParamNames[i] << ' ' << std::fixed;
-    terms.precision(2);
-    terms << z;
-    EXPECT_LT(std::abs(z), 4.5) << kParamNames[i] << " est " << cal.parameters.k[i] << " truth "
-                                << truth.parameters.k[i] << " sigma " << cal.sigma[i];
-  }
+  std::string terms;
+  const double worst_z = expect_terms_within_sigma(cal, truth, 4.5, &terms);
   const json oc = json::parse(slurp(dir / "outcome.json"));
   EXPECT_EQ(oc["state"], "completed");
   EXPECT_EQ(oc["stream"]["gaps"], 0);
@@ -100,8 +58,8 @@ TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
   std::smatch m;
   const std::string elog = rig.emulator->output();
   ASSERT_TRUE(std::regex_search(elog, m, std::regex(R"(SCPI table: ([0-9]+) lines)"))) << elog;
-  std::printf("SCPI HIL full plan: %.1f s wall, worst |z| %.2f, %s SCPI lines; z:%s\n", wall,
-              worst_z, m[1].str().c_str(), terms.str().c_str());
+  std::printf("SCPI HIL full plan: %.1f s wall, worst |z| %.2f, %s SCPI lines; z: %s\n", wall,
+              worst_z, m[1].str().c_str(), terms.c_str());
 }
 
 // GIVEN a run in progress over SCPI
@@ -109,8 +67,7 @@ TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
 // THEN the run aborts with "estop" and its data are kept
 TEST(ScpiHil, TableEstopAbortsTheRun) {
   ScpiRig rig("scpi-hil-estop");
-  rig.start_scpi_emulator({"--turntable-fault", "estop@700"});
-  rig.write_scpi_config();
+  rig.start_emulator({"--turntable-fault", "estop@700"});
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
   Process watch({bin("rigctl"), "--socket", rig.socket().string(), "start", "--watch"},
