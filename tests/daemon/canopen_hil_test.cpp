@@ -24,28 +24,8 @@ TEST(CanopenHil, FullPlanCalibratesWithinSigma) {
   EXPECT_NE(rig.rigd->output().find("turntable: connected to canopen:socketcand:"),
             std::string::npos);
   EXPECT_NE(rig.rigd->output().find("CiA 402 drives: outer node 1"), std::string::npos);
-  const auto t0 = std::chrono::steady_clock::now();
-  auto [rc, out] = rig.rigctl({"start"});
-  ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = rig.rigctl({"watch"}, 150s);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_EQ(rc, 0) << out << rig.rigd->output();
-  EXPECT_NE(out.find("step 16/16"), std::string::npos) << out;
-  EXPECT_NE(out.find("completed"), std::string::npos) << out;
-
-  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
-  const rig::Run rec = read_run(dir);
-  EXPECT_EQ(rec.steps.size(), 16u);
-  EXPECT_GT(rec.table.size(), 100u);
-  const Calibration cal = read_calibration(dir / "calibration.json");
-  const Calibration truth = read_calibration(rig.dir / "truth.json");
-  ASSERT_TRUE(cal.has_sigma);
-  const double worst_z = expect_terms_within_sigma(cal, truth, 4.5);
-  const json oc = json::parse(slurp(dir / "outcome.json"));
-  EXPECT_EQ(oc["state"], "completed");
-  EXPECT_EQ(oc["stream"]["gaps"], 0);
+  const FullPlanResult r = run_full_plan_within_sigma(rig, 150s);
+  const double wall = r.wall_s, worst_z = r.worst_z;
 
   // The emulator's summary counts what crossed the bus.
   rig.rigd->signal(SIGTERM);

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <regex>
 
-#include "canopen_rig.h"  // newest_run_id, wait_outcome, expect_terms_within_sigma
+#include "canopen_rig.h"  // run_full_plan_within_sigma, wait_outcome
 #include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {
@@ -28,29 +28,7 @@ TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output() << rig.emulator->output();
   EXPECT_NE(rig.rigd->output().find("RIGSIM-SCPI-3"), std::string::npos) << rig.rigd->output();
-  const auto t0 = std::chrono::steady_clock::now();
-  auto [rc, out] = rig.rigctl({"start"});
-  ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = rig.rigctl({"watch"}, 150s);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_EQ(rc, 0) << out << rig.rigd->output();
-  EXPECT_NE(out.find("step 16/16"), std::string::npos) << out;
-  EXPECT_NE(out.find("completed"), std::string::npos) << out;
-
-  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
-  const rig::Run rec = read_run(dir);
-  EXPECT_EQ(rec.steps.size(), 16u);
-  EXPECT_GT(rec.table.size(), 100u);
-  const Calibration cal = read_calibration(dir / "calibration.json");
-  const Calibration truth = read_calibration(rig.dir / "truth.json");
-  ASSERT_TRUE(cal.has_sigma);
-  std::string terms;
-  const double worst_z = expect_terms_within_sigma(cal, truth, 4.5, &terms);
-  const json oc = json::parse(slurp(dir / "outcome.json"));
-  EXPECT_EQ(oc["state"], "completed");
-  EXPECT_EQ(oc["stream"]["gaps"], 0);
+  const FullPlanResult r = run_full_plan_within_sigma(rig, 150s);
   rig.rigd->signal(SIGTERM);
   rig.rigd->wait(10s);
   rig.emulator->signal(SIGTERM);
@@ -58,8 +36,8 @@ TEST(ScpiHil, FullPlanCalibratesWithinSigma) {
   std::smatch m;
   const std::string elog = rig.emulator->output();
   ASSERT_TRUE(std::regex_search(elog, m, std::regex(R"(SCPI table: ([0-9]+) lines)"))) << elog;
-  std::printf("SCPI HIL full plan: %.1f s wall, worst |z| %.2f, %s SCPI lines; z: %s\n", wall,
-              worst_z, m[1].str().c_str(), terms.c_str());
+  std::printf("SCPI HIL full plan: %.1f s wall, worst |z| %.2f, %s SCPI lines; z: %s\n", r.wall_s,
+              r.worst_z, m[1].str().c_str(), r.terms.c_str());
 }
 
 // GIVEN a run in progress over SCPI
