@@ -144,9 +144,21 @@ class Stream {
       throw DriverError(what + ": cannot set " + s.device + " to " + std::to_string(s.baud) +
                         " 8N1: " + e);
     }
-    ::tcflush(fd, TCIOFLUSH);  // what a previous master left on the line
+    // Input only: what a previous master's table sent. Never output: on a
+    // pty that would drop lines already written (a stop among them).
+    ::tcflush(fd, TCIFLUSH);
     fd_ = fd;
     socket_ = false;
+  }
+
+  /// Drops what arrives until the line has been quiet for `quiet` (at most
+  /// `limit`): late replies to lines of a link given up on.
+  void drain(std::chrono::milliseconds quiet, std::chrono::milliseconds limit) {
+    in_.clear();
+    const auto end = Clock::now() + limit;
+    char buf[512];
+    while (Clock::now() < end && net::wait_readable(fd_, quiet))
+      if (::read(fd_, buf, sizeof buf) <= 0) break;
   }
 
   void close() {
@@ -225,8 +237,10 @@ class ScpiProtocol final : public TurntableProtocol {
     close();
     if (auto* t = std::get_if<ScpiTcpSpec>(&spec_))
       cmd_.open_tcp(*t, opt_.connect_timeout, what_);
-    else
+    else {
       cmd_.open_serial(std::get<ScpiSerialSpec>(spec_), what_);
+      cmd_.drain(std::chrono::milliseconds(20), timeout_for(0));
+    }
     // *IDN? alone first: a table of another command tree may not know the rest.
     const std::string idn_line = std::string(scpi::kIdentify) + "\n";
     std::string reply;

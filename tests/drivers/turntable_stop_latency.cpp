@@ -6,18 +6,23 @@
 // Modbus TCP (loopback, the emulated slave): time to the table's
 // acknowledgement of the stop (an upper bound of "on the wire"). CANopen
 // (in-process bus, the emulated drives): time until a quick-stop
-// controlword is seen on the bus by another endpoint. SCPI TCP (loopback,
-// the emulated table): time to the table's answer on the stop link.
+// controlword is seen on the bus by another endpoint. SCPI (the emulated
+// table, on loopback TCP and on a socat pty pair): time until the table has
+// executed the :STOP:ALL.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <future>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "../loopback_port.h"
 #include "rig/calib/units.h"
@@ -163,42 +168,74 @@ void canopen(int trips) {
   report("CANopen, a move waiting on a silent drive: quick stop on the bus", waiting);
 }
 
-void scpi(int trips) {
+/// SCPI on `serve_spec` (the table's end) / `spec` (the driver's): time
+/// from stop_all() until the table has executed a :STOP:ALL.
+void scpi(int trips, const std::string& label, const std::string& serve_spec,
+          const std::string& spec, std::chrono::milliseconds reply_timeout) {
   sim::serve::SimTable table{sim::TurntableConfig{}, 1};
   std::mutex m;
   const auto t0 = Clock::now();
-  const std::string spec = "scpi-tcp:127.0.0.1:" + std::to_string(test_support::free_port());
-  sim::serve::ScpiServe serve(
-      spec, table, m, [t0] { return std::chrono::duration<double>(Clock::now() - t0).count(); });
+  sim::serve::ScpiServe serve(serve_spec, table, m, [t0] {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  });
   serve.start();
   ScpiOptions o;
   o.poll_period = 10ms;
-  o.reply_timeout = 50ms;
+  o.reply_timeout = reply_timeout;
   o.watchdog_timeout = 0ms;
   ScpiTurntable tt(parse_scpi_spec(spec), o);
   tt.connect();
+  int lost = 0;
+  auto stop_at_table = [&] {
+    const uint64_t n0 = serve.stops().count;
+    const auto a = Clock::now();
+    tt.stop_all({});
+    while (serve.stops().count == n0 && Clock::now() - a < 2s) std::this_thread::sleep_for(20us);
+    if (serve.stops().count == n0) ++lost;
+    return since_ms(a, serve.stops().last);
+  };
   std::vector<double> idle, waiting;
   for (int k = 0; k < trips; ++k) {
-    Done d;
-    const auto a = Clock::now();
-    tt.stop_all(d.cb());
-    idle.push_back(since_ms(a, d.f.get()));
+    idle.push_back(stop_at_table());
     std::this_thread::sleep_for(2ms);
   }
-  report("SCPI TCP, polling every 10 ms: stop answered on the stop link", idle);
+  report((label + ", polling every 10 ms: stop at the table").c_str(), idle);
   for (int k = 0; k < trips; ++k) {
-    // The move's line goes unanswered: it waits its 50 ms reply timeout.
-    serve.drop_next_mode_lines(1);
-    Done cmd, d;
+    serve.drop_next_mode_lines(1);  // the move's line goes unanswered
+    Done cmd;
     tt.command_position(Axis::outer, (k % 2 ? 1 : -1) * kDeg, 5 * kDeg, cmd.cb());
     std::this_thread::sleep_for(5ms);
-    const auto a = Clock::now();
-    tt.stop_all(d.cb());
-    waiting.push_back(since_ms(a, d.f.get()));
+    waiting.push_back(stop_at_table());
     cmd.f.wait();
-    while (!tt.state().connected) std::this_thread::sleep_for(1ms);  // it reconnects
+    while (!tt.state().connected) std::this_thread::sleep_for(1ms);
   }
-  report("SCPI TCP, a move waiting on the table: stop answered", waiting);
+  report((label + ", a move waiting on the table: stop at the table").c_str(), waiting);
+  if (lost) std::printf("%s: %d stops not at the table within 2 s\n", label.c_str(), lost);
+}
+
+/// SCPI over a socat pty pair (one more process hop, socat's, and the
+/// default reply timeout: under load the hop alone can exceed 50 ms);
+/// skipped without socat.
+void scpi_serial(int trips) {
+  if (std::system("command -v socat >/dev/null 2>&1") != 0) {
+    std::printf("SCPI serial: skipped (socat not installed)\n");
+    return;
+  }
+  const std::string dir = "/tmp/stop-latency-" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execlp("socat", "socat", ("pty,raw,echo=0,link=" + dir + "/a").c_str(),
+           ("pty,raw,echo=0,link=" + dir + "/b").c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  while (!std::filesystem::exists(dir + "/a") || !std::filesystem::exists(dir + "/b"))
+    std::this_thread::sleep_for(10ms);
+  scpi(trips, "SCPI serial 115200", "scpi-serial:" + dir + "/a:115200",
+       "scpi-serial:" + dir + "/b:115200", ScpiOptions{}.reply_timeout);
+  kill(pid, SIGTERM);
+  waitpid(pid, nullptr, 0);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
@@ -214,7 +251,11 @@ int main(int argc, char** argv) {
   const std::string only = argc > 2 ? argv[2] : "";
   if (only.empty() || only == "modbus") modbus(trips);
   if (only.empty() || only == "canopen") canopen(trips);
-  if (only.empty() || only == "scpi") scpi(trips);
+  if (only.empty() || only == "scpi") {
+    const std::string tcp = "scpi-tcp:127.0.0.1:" + std::to_string(test_support::free_port());
+    scpi(trips, "SCPI TCP", tcp, tcp, 50ms);
+    scpi_serial(trips);
+  }
   stop = true;
   burner.join();
   return 0;
