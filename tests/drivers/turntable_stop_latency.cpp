@@ -211,6 +211,11 @@ void scpi(int trips, const std::string& label, const std::string& serve_spec,
   }
   report((label + ", a move waiting on the table: stop at the table").c_str(), waiting);
   if (lost) std::printf("%s: %d stops not at the table within 2 s\n", label.c_str(), lost);
+  const auto st = tt.state();
+  std::printf("%s: %llu reconnects, %llu errors (last: %s)\n", label.c_str(),
+              static_cast<unsigned long long>(st.reconnects),
+              static_cast<unsigned long long>(st.errors),
+              st.last_error.empty() ? "none" : st.last_error.c_str());
 }
 
 /// SCPI over a socat pty pair (one more process hop, socat's, and the
