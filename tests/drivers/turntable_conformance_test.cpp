@@ -15,7 +15,7 @@
 #include <thread>
 
 #include "conformance_rig.h"
-#include "rig/calib/units.h"
+#include "rig/base/units.h"
 #include "rig/drivers/error.h"
 #include "rig/drivers/turntable_registry.h"
 #include "test_util.h"
