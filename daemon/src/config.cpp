@@ -1,7 +1,9 @@
 #include "rig/daemon/config.h"
 
 #include <toml++/toml.h>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <set>
@@ -146,7 +148,14 @@ Config parse_config(const std::string& text, const std::string& where) {
     s.num("table_poll_s", c.table_poll_s, 0.0, 1.0, false, "s");
     s.num("table_rate_hz", c.table_rate_hz, 10.0, 1000.0, true, "Hz");
     s.num("preflight_s", c.preflight_s, 0.0, 600.0, false, "s");
-    s.num("connect_timeout_s", c.connect_timeout_s, 0.0, 3600.0, false, "s");
+    // Older files' start-up timeout: rigd now starts (READY) without the
+    // rig and keeps trying every link, so it has nothing left to time.
+    double connect_timeout_s = 0;
+    s.num("connect_timeout_s", connect_timeout_s, 0.0, 3600.0, false, "s");
+    if (tab("rig") && tab("rig")->contains("connect_timeout_s"))
+      c.warnings.push_back(where +
+                           ": [rig] connect_timeout_s is no longer used (rigd starts "
+                           "without the rig and tries each link every 2 s); remove it");
     s.finish();
     try {
       drivers::check_turntable_spec(c.turntable);
@@ -282,9 +291,9 @@ Config parse_config(const std::string& text, const std::string& where) {
 Config load_config(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in)
-    throw InputError(file.string() +
-                     ": cannot read the configuration; pass --config FILE (example: "
-                     "systemd/rigd.toml)");
+    throw InputError(file.string() + ": cannot read the configuration (" + std::strerror(errno) +
+                     "); copy the commented example " + kExampleConfigPath +
+                     " there and edit it, or pass --config FILE");
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_config(ss.str(), file.string());

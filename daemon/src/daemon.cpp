@@ -16,6 +16,8 @@
 #include "rig/calib/run_format.h"
 #include "rig/daemon/control_server.h"
 #include "rig/daemon/imu_stream.h"
+#include "rig/daemon/journal_log.h"
+#include "rig/daemon/log_limit.h"
 #include "rig/daemon/plan_store.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/sd_notify.h"
@@ -34,8 +36,12 @@ using json = nlohmann::json;
 using namespace std::chrono_literals;
 
 namespace {
-constexpr auto kControlCycle = 5ms;   // safety checks and sequencing
-constexpr auto kWatchPeriod = 200ms;  // progress events to watchers
+constexpr auto kControlCycle = 5ms;     // safety checks and sequencing while a run is on
+constexpr auto kIdleCycle = 20ms;       // the same with no run (no axis commanded)
+constexpr double kIdlePoll_s = 0.1;     // slowest turntable poll with no run (wall s)
+constexpr auto kWatchPeriod = 200ms;    // progress events to watchers
+constexpr auto kConnectRetry = 2000ms;  // a link that never answered is tried again
+constexpr auto kRigLogInterval = 10s;   // the window of the rig's log limits (LogLimit)
 
 ControlLimits control_limits(const Config& c) {
   ControlLimits l;
@@ -82,9 +88,22 @@ struct Daemon::Impl {
   bool rig_ready = false;      ///< every link answers now (on_tick)
   bool was_ready = false;      ///< rig_ready has been true once
   std::string rig_error = "connecting";
+  // update_ready()'s log: the state last logged, the last change seen.
+  LogLimit rig_log{kRigLogInterval, 4};  // down and back up, and which link: at once
+  std::string rig_logged = rig_error, rig_last_seen = rig_error;  // the link at fault
+  bool rig_up_logged = false;
+  std::chrono::steady_clock::time_point connected_at{};
+  /// Driver events (EMCY, heartbeat loss: a few at once) and the poll
+  /// period (re-evaluated every cycle): repeats bounded.
+  LogLimit driver_log{kRigLogInterval, 5}, poll_log{kRigLogInterval};
   drivers::SafetyTrip trip = drivers::SafetyTrip::none;
 
   std::shared_ptr<Sequencer> seq;  ///< current or last run
+  /// Before the first run since rigd started: the newest run in the
+  /// storage directory (recorded by an earlier rigd), for status, watch
+  /// and STATUS=.
+  std::optional<RunEntry> stored_last;
+  int log_step = 0;  ///< the STEP= of the log lines (set_log_run)
   std::vector<std::weak_ptr<Session>> watchers;
   std::string last_status;
   std::chrono::steady_clock::time_point last_status_at{};
@@ -110,17 +129,24 @@ struct Daemon::Impl {
 
   /// Connects the rig once; from then on every link reconnects by itself
   /// (the turntable's worker, the IMU source, the GPIO reader) and on_tick()
-  /// keeps `ready` true only while all of them answer.
+  /// keeps `ready` true only while all of them answer. Until every link has
+  /// answered once, each is tried in turn every kConnectRetry and the loop
+  /// learns which one does not answer and why (STATUS "waiting for the
+  /// rig: ...", one log line per change).
   void start_connector() {
     drivers::TurntableSettings ts;
     ts.poll_period = std::chrono::milliseconds(
         std::max<long>(1, static_cast<long>(std::lround(cfg.table_poll_s * 1000.0))));
-    ts.log = [](const std::string& m) { spdlog::warn("turntable: {}", m); };
+    ts.log = [this](const std::string& m) {
+      driver_log.log(spdlog::level::warn, "turntable: " + m);
+    };
+    ts.connect_attempts = 1;  // rigd retries itself, every kConnectRetry
     table = drivers::open_turntable(cfg.turntable, ts);
     connector = std::thread([this] {
       bool table_ok = false;
       std::unique_ptr<drivers::GpioLines> lines;
       while (!stopping) {
+        std::string link = "turntable";
         try {
           if (!table_ok) {
             table->connect();
@@ -128,10 +154,12 @@ struct Daemon::Impl {
             spdlog::info("turntable: connected to {} ({})", table->describe(),
                          table->identification());
           }
+          link = "gpio";
           if (!lines) {
             lines = drivers::open_gpio(cfg.gpio);
             spdlog::info("gpio: {}", lines->describe());
           }
+          link = "imu";
           auto src = drivers::open_imu_source(cfg.imu);
           spdlog::info("imu: streaming from {}", src->describe());
           asio::post(io, [this, s = std::shared_ptr<drivers::ImuSource>(std::move(src)),
@@ -140,12 +168,12 @@ struct Daemon::Impl {
           });
           return;
         } catch (const std::exception& e) {
-          asio::post(io, [this, m = std::string(e.what())] {
-            if (m != rig_error) spdlog::warn("rig not reachable: {}; retrying", m);
+          asio::post(io, [this, m = link + " not answering: " + e.what()] {
             rig_error = m;
-            notifier.status("waiting for the rig: " + m);
+            update_ready();
           });
-          for (int i = 0; i < 20 && !stopping; ++i) std::this_thread::sleep_for(100ms);
+          for (int i = 0; i < kConnectRetry / 100ms && !stopping; ++i)
+            std::this_thread::sleep_for(100ms);
         }
       }
     });
@@ -167,9 +195,7 @@ struct Daemon::Impl {
     stream = std::make_unique<ImuStream>(*imu_keep, cfg.imu_rate_hz, cfg.site());
     stream->start();
     rig_connected = true;
-    rig_error = "waiting for the first IMU sample";
-    notifier.ready("ready: listening, rig reachable, idle");
-    spdlog::info("rigd ready");
+    connected_at = std::chrono::steady_clock::now();
     update_ready();
   }
 
@@ -180,26 +206,57 @@ struct Daemon::Impl {
     if (!st.connected) return "turntable not answering: " + st.last_error;
     const auto h = stream->health();
     if (!h.link_error.empty()) return "imu link down: " + h.link_error;
-    if (h.since_last_s > cfg.imu_timeout_s) return "imu silent";
+    if (h.since_last_s > cfg.imu_timeout_s)
+      return h.samples == 0 ? "imu: no sample yet" : "imu silent";
     if (!gpio->connected()) return "gpio lines not answering (" + gpio->describe() + ")";
     return "";
   }
+  /// Follows rig_fault() (before the first connection: the connector's
+  /// rig_error) and logs its changes: one line when the rig is not ready
+  /// (or another link is at fault), one when every link answers (again).
+  /// At most four lines per kRigLogInterval (a flapping link); a change
+  /// held back is logged once the interval has passed, so the newest line
+  /// tells the truth.
   void update_ready() {
-    if (!rig_connected) return;
-    const std::string why = rig_fault();
-    if (why.empty() == rig_ready && why == rig_error) return;
-    if (why.empty())
-      spdlog::info("rig ready{}: every link answers", was_ready ? " again" : "");
-    else if (rig_ready)
-      spdlog::error("rig not ready: {}", why);
-    rig_ready = why.empty();
-    was_ready = was_ready || rig_ready;
-    rig_error = why;
+    const auto now = std::chrono::steady_clock::now();
+    if (rig_connected) {
+      const std::string why = rig_fault();
+      rig_ready = why.empty();
+      rig_error = why;
+      was_ready = was_ready || rig_ready;
+      // The first samples take a moment after the links connect: no line
+      // for that unless it lasts.
+      if (!was_ready && now - connected_at < 3s) return;
+    }
+    // A line per change of the link at fault ("turntable", "imu", "gpio";
+    // "" = none), not per change of its error's wording.
+    const std::string link = rig_error.substr(0, rig_error.find_first_of(" :"));
+    if (link == rig_logged) return;
+    const bool changed = link != rig_last_seen;
+    rig_last_seen = link;
+    if (!changed && !rig_log.due(now)) return;  // a change held back: wait for the interval
+    const std::string line =
+        rig_ready
+            ? std::string(rig_up_logged ? "rig ready again" : "rig ready") + ": every link answers"
+            : "rig not ready: " + rig_error +
+                  (was_ready ? "" : "; rigd retries, runs start once every link answers");
+    const auto level = rig_ready   ? spdlog::level::info
+                       : was_ready ? spdlog::level::err
+                                   : spdlog::level::warn;
+    if (rig_log.log(level, line, now)) {
+      rig_logged = link;
+      rig_up_logged = rig_up_logged || rig_ready;
+    }
   }
 
   // ---- loop -----------------------------------------------------------------
+  /// Idle, the cycle only watches the links and the safety lines (a GPIO
+  /// backend with a thread of its own wakes it at once on a change).
+  std::chrono::milliseconds control_cycle() const {
+    return seq && !seq->done() ? kControlCycle : kIdleCycle;
+  }
   void arm_tick() {
-    tick_timer.expires_after(kControlCycle);
+    tick_timer.expires_after(control_cycle());
     tick_timer.async_wait([this](boost::system::error_code ec) {
       if (ec) return;
       on_tick();
@@ -218,9 +275,13 @@ struct Daemon::Impl {
         trip_line_change = gpio->last_change();
       }
     }
-    if (seq && !seq->done()) seq->tick(trip);
+    if (seq && !seq->done()) {
+      seq->tick(trip);
+      const int step = std::min(seq->step(), seq->steps_total());
+      if (step != log_step && !seq->done()) set_log_run(seq->id(), log_step = step);
+    }
     const auto now = std::chrono::steady_clock::now();
-    adapt_table_poll();  // cheap: a few loads; a run may start right after the rig is up
+    adapt_table_poll();  // cheap: a few loads
     if (now - last_status_at > 1s) {
       last_status_at = now;
       const std::string s = status_line();
@@ -238,7 +299,7 @@ struct Daemon::Impl {
     };
     json j = {{"trip", std::string(drivers::safety_trip_name(trip))},
               {"stop_acked", err.empty()},
-              {"control_cycle_ms", ms(kControlCycle)}};
+              {"control_cycle_ms", ms(control_cycle())}};
     if (!err.empty()) {
       // A safety record must not claim what did not happen: no latency.
       j["stop_error"] = err;
@@ -263,13 +324,16 @@ struct Daemon::Impl {
     if (seq) seq->note_safety(j);
   }
 
-  /// One table poll is one table.csv row: poll at table_rate_hz in sensor
-  /// time, i.e. faster when the IMU's clock outruns the wall (an emulator
-  /// at a time scale), never slower than table_poll_s (wall).
+  /// One table poll is one table.csv row: while a run records, poll at
+  /// table_rate_hz in sensor time, i.e. faster when the IMU's clock outruns
+  /// the wall (an emulator at a time scale), never slower than
+  /// table_poll_s (wall); idle (no rows to record, no axis commanded), at
+  /// table_poll_s or kIdlePoll_s, whichever is slower.
   void adapt_table_poll() {
     if (!table || !stream) return;
-    const double scale = stream->health().time_scale;
-    double period_s = cfg.table_poll_s;
+    const bool recording = seq && seq->recording();
+    const double scale = recording ? stream->time_scale() : 0.0;
+    double period_s = recording ? cfg.table_poll_s : std::max(cfg.table_poll_s, kIdlePoll_s);
     if (scale > 0) period_s = std::min(period_s, 1.0 / (cfg.table_rate_hz * scale));
     const auto us = std::chrono::microseconds(std::lround(period_s * 1e6));
     if (us == table_poll_us) return;
@@ -281,14 +345,20 @@ struct Daemon::Impl {
     table_poll_us = us;
     table->set_poll_period(us);
     if (log)
-      spdlog::info("turntable: polling every {} us (time scale {:.1f}, {:.0f} rows per sensor s)",
-                   us.count(), scale, cfg.table_rate_hz);
+      poll_log.log(spdlog::level::info,
+                   scale > 0 ? fmt::format("turntable: polling every {} us (time scale {:.1f}, "
+                                           "{:.0f} rows per sensor s)",
+                                           us.count(), scale, cfg.table_rate_hz)
+                             : fmt::format("turntable: polling every {} us (idle)", us.count()));
   }
 
   std::string status_line() const {
     if (!rig_ready) return "waiting for the rig: " + rig_error;
     if (seq && !seq->done()) return seq->status_line();
     if (seq) return "idle; last " + seq->status_line();
+    if (stored_last)
+      return "idle; last run " + stored_last->id + ": " + stored_last->state +
+             (stored_last->reason.empty() ? "" : " (" + stored_last->reason + ")");
     return "idle";
   }
   void arm_watch() {
@@ -322,16 +392,28 @@ struct Daemon::Impl {
     for (auto& w : watchers)
       if (auto s = w.lock()) s->send(ev);
   }
-  json end_event() const {
+  /// The "end" event of `watch`: of a run as listed, or of the current one.
+  static json end_event(const RunEntry& e) {
     return {{"event", "end"},
-            {"run", seq->id()},
-            {"state", seq->state()},
-            {"reason", seq->reason()},
-            {"steps_done", seq->steps_total() > 0 ? seq->status()["steps_done"] : json(0)},
-            {"steps", seq->steps_total()},
-            {"calibration", std::filesystem::exists(store.dir_of(seq->id()) / "calibration.json")}};
+            {"run", e.id},
+            {"state", e.state},
+            {"reason", e.reason},
+            {"steps_done", e.steps_done},
+            {"steps", e.steps_total},
+            {"calibration", e.has_calibration}};
+  }
+  json end_event() const {
+    RunEntry e;
+    e.id = seq->id();
+    e.state = seq->state();
+    e.reason = seq->reason();
+    e.steps_done = seq->steps_total() > 0 ? seq->status().value("steps_done", 0) : 0;
+    e.steps_total = seq->steps_total();
+    e.has_calibration = std::filesystem::exists(store.dir_of(seq->id()) / "calibration.json");
+    return end_event(e);
   }
   void on_run_end() {
+    set_log_run("", log_step = 0);
     broadcast(end_event());
     watchers.clear();
     notifier.status(status_line());
@@ -384,6 +466,7 @@ struct Daemon::Impl {
       json r = {{"ok", true}, {"rigd", kVersion}, {"rig", rig_json()}, {"rss_kb", resident_kb()}};
       r["run"] = seq ? seq->status() : json(nullptr);
       r["active"] = seq && !seq->done();
+      if (!seq) r["last_run"] = stored_last ? stored_last->to_json() : json(nullptr);
       return r;
     }
     if (cmd == "start") return start(req, sess);
@@ -396,9 +479,14 @@ struct Daemon::Impl {
       return {{"ok", true}, {"run", seq->id()}, {"state", seq->state()}, {"reason", seq->reason()}};
     }
     if (cmd == "watch") {
-      if (!seq) return error_reply("no_run", "no run has been started since rigd started");
+      if (!seq && !stored_last) return error_reply("no_run", "no run has been recorded yet");
+      if (!seq) {
+        sess->send({{"ok", true}, {"run", stored_last->id}, {"ended", true}});
+        return end_event(*stored_last);
+      }
       json r = {{"ok", true}, {"run", seq->id()}};
       if (seq->done()) {
+        r["ended"] = true;
         sess->send(r);
         return end_event();
       }
@@ -413,16 +501,19 @@ struct Daemon::Impl {
     }
     if (cmd == "result") {
       std::string id;
+      json newest;  ///< the newest run, when it is not the one answered
       if (req.contains("run")) {
         if (!req["run"].is_string()) return error_reply("bad_request", "\"run\" must be a string");
         id = req["run"];
       } else {
-        for (const auto& e : store.list(""))
+        const auto runs = store.list(seq && !seq->done() ? seq->id() : "");
+        for (const auto& e : runs)
           if (e.has_calibration) {
             id = e.id;
             break;
           }
         if (id.empty()) return error_reply("no_result", "no run has a calibration yet");
+        if (id != runs.front().id) newest = runs.front().to_json();
       }
       if (id.find('/') != std::string::npos || id.find("..") != std::string::npos)
         return error_reply("bad_request", "\"run\" must be a run id from \"runs\"");
@@ -433,11 +524,13 @@ struct Daemon::Impl {
       std::ifstream rep(dir / "report.txt");
       std::stringstream ss;
       ss << rep.rdbuf();
-      return {{"ok", true},
-              {"run", id},
-              {"outcome", read_json_file(dir / "outcome.json")},
-              {"calibration", cal},
-              {"report", ss.str()}};
+      json r = {{"ok", true},
+                {"run", id},
+                {"outcome", read_json_file(dir / "outcome.json")},
+                {"calibration", cal},
+                {"report", ss.str()}};
+      if (!newest.is_null()) r["newest_run"] = newest;
+      return r;
     }
     return error_reply("unknown_cmd", "\"" + cmd +
                                           "\" is not a command; use start, status, watch, abort, "
@@ -518,14 +611,17 @@ struct Daemon::Impl {
     if (json refused = start_refused(); !refused.is_null()) return refused;
     if (seq) seq->join();
     const std::string id = store.new_id();
+    set_log_run(id, log_step = 1);
     auto s = std::make_shared<Sequencer>(io, RigHandles{*table, *stream}, cfg, std::move(plan),
                                          timing, id, store.dir_of(id), [this] { on_run_end(); });
     try {
       s->start(opts);
     } catch (const std::exception& e) {
+      set_log_run("", log_step = 0);
       return error_reply("storage", e.what());
     }
     seq = s;
+    adapt_table_poll();  // the recording's poll rate from its first row
     notifier.status(seq->status_line());
     return {{"ok", true},
             {"run", id},
@@ -562,12 +658,15 @@ Daemon::~Daemon() {
 int Daemon::run() {
   Impl& d = *impl_;
   d.store.ensure();
+  if (const auto runs = d.store.list(""); !runs.empty()) d.stored_last = runs.front();
   d.open_listeners();
   d.start_connector();
   d.signals.async_wait([&d](boost::system::error_code ec, int) {
     if (!ec) d.shutdown();
   });
-  d.notifier.status("listening; connecting to the rig");
+  // Started: the control socket answers (status, runs, result) whether or
+  // not the rig does; STATUS says what rigd waits for.
+  d.notifier.ready("waiting for the rig: connecting");
   d.arm_tick();
   d.arm_watch();
   d.arm_watchdog();

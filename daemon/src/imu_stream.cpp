@@ -8,6 +8,7 @@
 namespace rig::daemon {
 
 using Clock = std::chrono::steady_clock;
+constexpr auto kIdleBatch = std::chrono::milliseconds(20);
 
 namespace {
 int64_t ns_of(Clock::time_point t) {
@@ -263,13 +264,13 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
   } else {
     ++win_n_;
     const double span = t - win_t0_;
-    if (span >= 1.0) {
-      const double wall = std::chrono::duration<double>(now - win_wall0_).count();
+    const double wall = std::chrono::duration<double>(now - win_wall0_).count();
+    // A sensor second, and a quarter of a wall second: the samples of a
+    // batch share their read's time (idle: kIdleBatch apart).
+    if (span >= 1.0 && wall >= 0.25) {
       rate_hz_meas_.store(static_cast<double>(win_n_) / span, std::memory_order_relaxed);
-      if (wall > 0) {
-        wall_rate_hz_.store(static_cast<double>(win_n_) / wall, std::memory_order_relaxed);
-        time_scale_.store(span / wall, std::memory_order_relaxed);
-      }
+      wall_rate_hz_.store(static_cast<double>(win_n_) / wall, std::memory_order_relaxed);
+      time_scale_.store(span / wall, std::memory_order_relaxed);
       win_t0_ = t;
       win_wall0_ = now;
       win_n_ = 0;
@@ -282,6 +283,11 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
 void ImuStream::run() {
   std::array<drivers::ImuReading, 256> buf{};
   while (!stopping_.load(std::memory_order_relaxed)) {
+    // Idle (no run), the samples only feed the health counters: take them
+    // a batch at a time rather than waking for each (a run's samples are
+    // read as they come, for the live navigation's latency).
+    if (!writer_ && !mb_pending_.load(std::memory_order_acquire))
+      std::this_thread::sleep_for(kIdleBatch);
     if (mb_pending_.load(std::memory_order_acquire)) take_mailbox();
     size_t n = 0;
     try {

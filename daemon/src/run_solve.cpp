@@ -81,9 +81,24 @@ void write_calibration_and_report(const Run& run, const SystematicResult& sys, c
   }
 }
 
+/// The solver's complaint about an aborted run's steps, put down to the
+/// abort: "the plan leaves X unobservable (rank R of 21 from N steps); add
+/// rotations ..." -> "the run was aborted after N of M steps: the steps
+/// recorded leave X unobservable (rank R of 21 from N steps); ...".
+std::string aborted_run_problem(std::string problem, int recorded, int planned) {
+  static constexpr std::string_view kPlanLeaves = "the plan leaves ";
+  if (problem.rfind(kPlanLeaves, 0) == 0) {
+    problem = "the steps recorded leave " + problem.substr(kPlanLeaves.size());
+    problem = problem.substr(0, problem.find("; add rotations")) +
+              "; the whole plan observes them: run it again to calibrate";
+  }
+  return "the run was aborted after " + std::to_string(recorded) + " of " +
+         std::to_string(planned) + " steps: " + problem;
+}
+
 }  // namespace
 
-json solve_run_directory(const fs::path& dir, const std::string& id) {
+json solve_run_directory(const fs::path& dir, const std::string& id, int steps_planned) {
   json result = {{"solve", "failed"}};
   try {
     const Run run = read_run(dir);
@@ -102,7 +117,15 @@ json solve_run_directory(const fs::path& dir, const std::string& id) {
     if (outliers.size() > kOutliersListed)
       problems.push_back("... and " + std::to_string(outliers.size() - kOutliersListed) +
                          " more outliers");
-    const SystematicResult sys = solve_systematic(run, so);
+    const SystematicResult sys = [&] {
+      try {
+        return solve_systematic(run, so);
+      } catch (const InputError& e) {
+        const int recorded = static_cast<int>(run.steps.size());
+        if (recorded >= steps_planned) throw;
+        throw InputError(aborted_run_problem(e.what(), recorded, steps_planned));
+      }
+    }();
     const double solve_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (const auto& p : solve_problems(sys)) problems.push_back(p);

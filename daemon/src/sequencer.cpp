@@ -481,7 +481,7 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
 }
 
 void Sequencer::solve_worker() {
-  const json result = solve_run_directory(dir_, id_);
+  const json result = solve_run_directory(dir_, id_, steps_total());
   boost::asio::post(io_, [self = shared_from_this(), result] {
     json oc = read_json_file(self->dir_ / "outcome.json");
     if (!oc.is_object()) oc = json::object();

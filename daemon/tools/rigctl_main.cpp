@@ -71,6 +71,10 @@ class Client {
       try {
         s->connect(asio::local::stream_protocol::endpoint(socket_path));
       } catch (const boost::system::system_error& e) {
+        if (e.code() == boost::system::errc::permission_denied)
+          throw std::runtime_error("Permission denied on " + socket_path +
+                                   ": add yourself to group rigd (sudo usermod -aG rigd $USER, "
+                                   "then log in again)");
         throw std::runtime_error("cannot connect to rigd at " + socket_path + ": " + e.what() +
                                  " (is rigd running? --socket PATH)");
       }
@@ -165,9 +169,20 @@ std::string progress_line(const json& ev) {
   return b;
 }
 
+/// "run ID aborted: REASON (7/16 steps, calibration written)".
+std::string end_line(const json& ev) {
+  std::string s = "run " + ev.value("run", "") + " " + ev.value("state", "");
+  if (!ev.value("reason", "").empty()) s += ": " + ev.value("reason", "");
+  return s + " (" + std::to_string(ev.value("steps_done", 0)) + "/" +
+         std::to_string(ev.value("steps", 0)) + " steps" +
+         (ev.value("calibration", false) ? ", calibration written" : "") + ")";
+}
+
 int do_watch(Client& c, bool as_json) {
   json r = c.request({{"cmd", "watch"}});
   if (!r.value("ok", false)) return fail_reply(r);
+  if (r.value("ended", false) && !as_json)
+    std::cout << "run " << r.value("run", "") << " has already ended:" << std::endl;
   const bool tty = ::isatty(STDOUT_FILENO) && !as_json;
   for (;;) {
     json ev = c.read();
@@ -183,11 +198,7 @@ int do_watch(Client& c, bool as_json) {
       const std::string st = ev.value("state", "");
       if (!as_json) {
         if (tty) std::cout << "\n";
-        std::cout << "run " << ev.value("run", "") << " " << st;
-        if (!ev.value("reason", "").empty()) std::cout << ": " << ev.value("reason", "");
-        std::cout << " (" << ev.value("steps_done", 0) << "/" << ev.value("steps", 0) << " steps"
-                  << (ev.value("calibration", false) ? ", calibration written" : "") << ")"
-                  << std::endl;
+        std::cout << end_line(ev) << std::endl;
       }
       return st == "completed" ? rig::kExitOk : kExitAborted;
     }
@@ -199,12 +210,28 @@ int do_result(Client& c, const std::string& run, bool as_json) {
   if (!run.empty()) req["run"] = run;
   json r = c.request(req);
   if (!r.value("ok", false)) return fail_reply(r);
+  if (r["newest_run"].is_object()) {
+    const json& n = r["newest_run"];
+    std::fprintf(stderr,
+                 "rigctl: run %s is the newest run with a calibration; the newest run, %s, is "
+                 "%s%s%s and has none\n",
+                 r.value("run", "").c_str(), n.value("id", "").c_str(),
+                 n.value("state", "").c_str(), n.value("reason", "").empty() ? "" : ": ",
+                 n.value("reason", "").c_str());
+  }
   if (as_json) {
     std::cout << r["calibration"].dump(2) << std::endl;
     return rig::kExitOk;
   }
   std::cout << r.value("report", "");
   return rig::kExitOk;
+}
+
+/// "6.9" for 7066 kB.
+std::string megabytes(long kb) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", static_cast<double>(kb) / 1024.0);
+  return b;
 }
 
 int do_status(Client& c, bool as_json) {
@@ -217,7 +244,7 @@ int do_status(Client& c, bool as_json) {
   const json& rig = r["rig"];
   std::cout << "rigd " << r.value("rigd", "") << ": rig "
             << (rig.value("ready", false) ? "ready" : "not ready: " + rig.value("error", ""))
-            << ", resident " << r.value("rss_kb", 0) / 1024.0 << " MB\n";
+            << ", resident " << megabytes(r.value("rss_kb", 0)) << " MB\n";
   if (rig.contains("imu") && rig["imu"].is_object()) {
     const json& h = rig["imu"];
     std::printf("imu: %.1f Hz (sensor), %llu samples, %llu gaps, latency p50 %.0f us p99 %.0f us\n",
@@ -233,8 +260,13 @@ int do_status(Client& c, bool as_json) {
     if (run["live_y2_mps2"].is_array())
       std::printf("live Y2: %.3e %.3e %.3e m/s^2\n", run["live_y2_mps2"][0].get<double>(),
                   run["live_y2_mps2"][1].get<double>(), run["live_y2_mps2"][2].get<double>());
+  } else if (r["last_run"].is_object()) {
+    json last = r["last_run"];
+    last["run"] = last.value("id", "");
+    last["steps"] = last.value("steps_total", 0);
+    std::cout << "last " << end_line(last) << ", recorded before rigd started\n";
   } else {
-    std::cout << "no run since rigd started\n";
+    std::cout << "no run recorded yet\n";
   }
   return rig::kExitOk;
 }
@@ -272,7 +304,10 @@ int main(int argc, char** argv) {
   std::string reason;
   abort_cmd->add_option("--reason", reason, "why (kept in the run's outcome)");
   auto* runs = app.add_subcommand("runs", "list recorded runs");
-  auto* result = app.add_subcommand("result", "calibration of a run (default: the newest)");
+  auto* result = app.add_subcommand(
+      "result",
+      "calibration of a run (default: the newest run that has one; a note on stderr when a "
+      "newer run has none)");
   std::string run_id;
   result->add_option("run", run_id, "run id (see runs)");
   for (auto* s : {start, status, watch, abort_cmd, runs, result})

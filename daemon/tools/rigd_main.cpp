@@ -1,7 +1,8 @@
 // rigd: the calibration daemon. Reads its TOML configuration, listens on the
 // control socket, connects to the rig and runs calibrations on request.
-#include <spdlog/pattern_formatter.h>
 #include <spdlog/spdlog.h>
+
+#include <sys/stat.h>
 
 #include <csignal>
 #include <cstdio>
@@ -10,28 +11,9 @@
 #include "rig/calib/cli_util.h"
 #include "rig/daemon/config.h"
 #include "rig/daemon/daemon.h"
+#include "rig/daemon/journal_log.h"
 #include "rig/daemon/version.h"
 #include "rig/drivers/turntable_registry.h"
-
-namespace {
-
-// "%*": the sd-daemon(3) prefix <N> with the line's syslog priority, from
-// which journald sets PRIORITY (journalctl -p warning).
-class SyslogPriorityFlag : public spdlog::custom_flag_formatter {
- public:
-  void format(const spdlog::details::log_msg& msg, const std::tm&,
-              spdlog::memory_buf_t& dest) override {
-    // trace, debug, info, warn, err, critical, off -> debug(7) ... crit(2).
-    static constexpr char kSyslogLevel[] = {'7', '7', '6', '4', '3', '2', '6'};
-    const char prefix[] = {'<', kSyslogLevel[msg.level], '>'};
-    dest.append(prefix, prefix + sizeof prefix);
-  }
-  std::unique_ptr<custom_flag_formatter> clone() const override {
-    return std::make_unique<SyslogPriorityFlag>();
-  }
-};
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"rigd: the calibration daemon (systemd service rigd.service)", "rigd"};
@@ -45,20 +27,28 @@ int main(int argc, char** argv) {
     if (check) {
       // The driver registry, as rigd's connector will open it.
       const std::string turntable = rig::drivers::check_turntable_spec(cfg.turntable);
+      for (const auto& w : cfg.warnings) std::fprintf(stderr, "rigd: warning: %s\n", w.c_str());
       std::printf("%s: configuration is valid (turntable %s)\n", config.c_str(), turntable.c_str());
       return rig::kExitOk;
     }
     spdlog::set_level(spdlog::level::from_str(cfg.log_level));
-    // journald adds its own timestamps and takes the priority from <N>.
+    // Under systemd: journald's native protocol (priorities, RUN_ID=, STEP=;
+    // journald adds the timestamps; stderr with <N> prefixes where the
+    // socket does not take a line). Elsewhere: timestamped lines on stderr.
     if (std::getenv("JOURNAL_STREAM")) {
-      auto journal = std::make_unique<spdlog::pattern_formatter>();
-      journal->add_flag<SyslogPriorityFlag>('*').set_pattern("%*%v");
-      spdlog::set_formatter(std::move(journal));
+      auto logger =
+          std::make_shared<spdlog::logger>("rigd", rig::daemon::make_journal_sink("rigd"));
+      logger->set_level(spdlog::get_level());
+      spdlog::set_default_logger(logger);
     } else {
       spdlog::set_pattern("[%H:%M:%S.%e] %l: %v");
     }
     std::signal(SIGPIPE, SIG_IGN);
+    // Everything rigd writes: directories 0750, files 0640 (group rigd
+    // reads the runs, only rigd writes or deletes them), however started.
+    ::umask(0027);
     spdlog::info("rigd {} starting with {}", rig::daemon::kVersion, config);
+    for (const auto& w : cfg.warnings) spdlog::warn("{}", w);
     rig::daemon::Daemon d(cfg);
     return d.run();
   });

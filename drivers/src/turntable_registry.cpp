@@ -20,6 +20,7 @@ std::string check_modbus(std::string_view spec) {
 std::unique_ptr<Turntable> open_modbus(std::string_view spec, const TurntableSettings& s) {
   ModbusOptions o;
   o.poll_period = s.poll_period;
+  o.connect_attempts = s.connect_attempts;
   return std::make_unique<ModbusTurntable>(parse_turntable_spec(spec), o);
 }
 
@@ -31,6 +32,7 @@ std::unique_ptr<Turntable> open_canopen(std::string_view spec, const TurntableSe
   o.sync_period = std::max(std::chrono::duration_cast<std::chrono::milliseconds>(s.poll_period),
                            std::chrono::milliseconds(2));
   o.log = s.log;
+  o.connect_attempts = s.connect_attempts;
   return std::make_unique<CanopenTurntable>(parse_canopen_spec(spec), o);
 }
 

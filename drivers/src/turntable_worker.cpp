@@ -395,6 +395,7 @@ void TurntableWorker::connect() {
       throw;  // a wrong table or configuration: retrying will not help
     }
   }
+  if (attempts == 1) throw DriverError(last);
   throw DriverError(last + " (gave up after " + std::to_string(attempts) + " attempts)");
 }
 

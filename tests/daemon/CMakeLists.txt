@@ -3,7 +3,7 @@
 # The emulated rig is `rigsim serve --scenario paper` (real emulator physics).
 
 rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp report_test.cpp control_test.cpp
-              tls_test.cpp plan_dir_test.cpp run_solve_test.cpp)
+              tls_test.cpp plan_dir_test.cpp run_solve_test.cpp log_test.cpp)
 target_link_libraries(daemon_tests PRIVATE rig_daemon)
 target_compile_definitions(daemon_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(daemon_tests rigd rigctl rigsim)
@@ -11,6 +11,22 @@ add_dependencies(daemon_tests rigd rigctl rigsim)
 rig_add_gtest(daemon_notify_tests notify_test.cpp)
 target_link_libraries(daemon_notify_tests PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(daemon_notify_tests rigd rigsim)
+
+# What an operator sees around a restart: rigd + emulator + rigctl (seconds).
+rig_add_gtest(daemon_operator_tests operator_test.cpp)
+target_link_libraries(daemon_operator_tests PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(daemon_operator_tests rigd rigctl rigsim)
+
+# rigd's CPU share idle with the rig connected over 60 s, against the
+# emulator at time scale 1: a check of an optimised build (Release only).
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_executable(daemon_idle_cpu_check idle_cpu_check.cpp)
+  target_link_libraries(daemon_idle_cpu_check PRIVATE nlohmann_json::nlohmann_json GTest::gtest
+                                                      GTest::gtest_main)
+  target_compile_definitions(daemon_idle_cpu_check PRIVATE RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(daemon_idle_cpu_check rigd rigsim)
+  gtest_discover_tests(daemon_idle_cpu_check DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS slow)
+endif()
 
 # Hardware-in-loop: emulator + rigd + rigctl processes; tens of seconds each.
 add_executable(daemon_hil_tests hil_test.cpp)

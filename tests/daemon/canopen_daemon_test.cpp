@@ -56,7 +56,7 @@ TEST(CanopenDaemon, SdoTimeoutAtStartupNamesNodeAndObject) {
             std::string::npos)
       << err << "\n"
       << rig.rigd->output();
-  EXPECT_NE(rig.rigd->output().find("rig not reachable"), std::string::npos);
+  EXPECT_NE(rig.rigd->output().find("rig not ready: turntable not answering"), std::string::npos);
 }
 
 }  // namespace

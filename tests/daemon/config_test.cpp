@@ -188,3 +188,42 @@ TEST(Config, HostPortSplits) {
 
 }  // namespace
 }  // namespace rig::daemon
+
+namespace rig::daemon {
+namespace {
+
+// GIVEN a configuration of an older rigd with [rig] connect_timeout_s
+// WHEN it is read
+// THEN it is accepted (no exit 2 after an upgrade) with a warning naming
+//      the file and the key as unused, and the shipped example has no such key
+TEST(Config, ConnectTimeoutOfOlderFilesIsAcceptedWithAWarning) {
+  const Config c = parse_config("[rig]\nconnect_timeout_s = 10.0\n", "old.toml");
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("old.toml: [rig] connect_timeout_s is no longer used"),
+            std::string::npos)
+      << c.warnings[0];
+  EXPECT_TRUE(parse_config("[rig]\nimu_rate_hz = 100\n", "new.toml").warnings.empty());
+  EXPECT_TRUE(load_config(std::string(RIG_SOURCE_DIR) + "/systemd/rigd.toml").warnings.empty());
+  EXPECT_NE(error_of("[rig]\nconnect_timeout_s = -1\n").find("connect_timeout_s"),
+            std::string::npos);
+}
+
+// GIVEN no configuration file
+// WHEN rigd reads it
+// THEN the message names the file and the installed example to copy
+//      (before: "example: systemd/rigd.toml", a path of the source tree)
+TEST(Config, AMissingFilePointsAtTheInstalledExample) {
+  std::string msg;
+  try {
+    load_config("/nonexistent/rigd.toml");
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("/nonexistent/rigd.toml: cannot read the configuration"), std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("/etc/rigd/rigd.toml.example"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("systemd/rigd.toml"), std::string::npos) << msg;
+}
+
+}  // namespace
+}  // namespace rig::daemon

@@ -50,6 +50,20 @@ inline std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
+/// A datagram socket bound at `path`, as systemd's notify socket or
+/// journald's (receive timeout `timeout`).
+inline int bind_datagram_socket(const fs::path& path, std::chrono::milliseconds timeout = 100ms) {
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
+  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << path;
+  timeval tv{static_cast<time_t>(timeout.count() / 1000),
+             static_cast<suseconds_t>(timeout.count() % 1000 * 1000)};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  return fd;
+}
+
 /// A child process; killed (SIGKILL) if still running when destroyed.
 class Process {
  public:

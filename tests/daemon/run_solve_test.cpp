@@ -84,3 +84,37 @@ TEST(RunSolve, AnOutlierSampleIsRefusedAndTheRecordingKept) {
   const std::string report = read_text(run / "report.txt");
   EXPECT_NE(report.find("--force"), std::string::npos) << report;
 }
+
+// GIVEN the same run cut to its first 4 steps, as a run of 16 aborted after 4
+// WHEN rigd solves it
+// THEN the solve fails saying the run was aborted after 4 of 16 steps, not
+//      that the plan needs more rotations (before: "the plan leaves ...
+//      unobservable ...; add rotations that excite them")
+TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbort) {
+  const fs::path run = foreign_noisy_run("aborted");
+  // The header and the first 4 steps; the recording ends with step 4's dwell.
+  const auto keep = [&](const char* file, auto&& wanted) {
+    std::vector<std::string> lines;
+    std::ifstream in(run / file);
+    for (std::string l; std::getline(in, l);)
+      if (lines.empty() || wanted(l)) lines.push_back(l);
+    std::ofstream out(run / file);
+    for (const auto& l : lines) out << l << "\n";
+  };
+  int steps = 0;
+  double end_s = 0;
+  keep("steps.csv", [&](const std::string& l) {
+    if (++steps > 4) return false;
+    end_s = std::stod(l.substr(l.rfind(',') + 1));  // dwell_end_s
+    return true;
+  });
+  for (const char* f : {"imu.csv", "table.csv"})
+    keep(f, [&](const std::string& l) { return std::stod(l) <= end_s; });
+  const auto r = rig::daemon::solve_run_directory(run, "aborted", 16);
+  EXPECT_EQ(r.value("solve", ""), "failed") << r.dump();
+  const std::string err = r.value("solve_error", "");
+  EXPECT_NE(err.find("the run was aborted after 4 of 16 steps"), std::string::npos) << err;
+  EXPECT_NE(err.find("unobservable (rank"), std::string::npos) << err;
+  EXPECT_EQ(err.find("add rotations"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(run / "calibration.json"));
+}

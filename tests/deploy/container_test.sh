@@ -182,7 +182,10 @@ ct systemctl enable --now rigsim.service rigd.service || fail "systemctl enable 
 ct systemctl status rigd --no-pager -n 0 | head -12
 say "STATUS: $(prop rigd StatusText)"
 ct runuser -u op -- rigctl status || fail "rigctl status as op (group rigd)"
-ct runuser -u outsider -- rigctl status && fail "rigctl status as a user outside group rigd succeeded"
+outsider=$(q runuser -u outsider -- rigctl status) && fail "rigctl status as a user outside group rigd succeeded"
+printf '# runuser -u outsider -- rigctl status\n%s\n' "$outsider" | tee -a "$LOG"
+printf '%s\n' "$outsider" | grep -q "add yourself to group rigd (sudo usermod -aG rigd" ||
+  fail "rigctl does not tell a user outside group rigd to join it"
 
 # 6. A short plan as op, aborted mid-run.
 ct runuser -u op -- rigctl start --label deploy-test || fail "rigctl start as op"
@@ -194,6 +197,10 @@ idle() { ! q runuser -u op -- rigctl status | grep -qE "step [0-9]+/"; }
 wait_for 30 "run 1 ended" idle || fail "run 1 did not end after abort"
 ct runuser -u op -- rigctl status
 ct runuser -u op -- rigctl runs
+# Group rigd reads the run, only rigd writes it: directories 0750, files 0640.
+ct sh -c 'find /var/lib/rigd/runs -mindepth 1 -maxdepth 2 -printf "%m %u:%g %P\n" | sort | uniq -c -w 4 | head'
+odd=$(q find /var/lib/rigd/runs \( -type d ! -perm 750 \) -o \( -type f ! -perm 640 \))
+[ -z "$odd" ] || fail "files of the run without modes 0750/0640: $odd"
 
 # 7. The journal's priorities.
 warnings=$(q journalctl -u rigd -p warning --no-pager -o cat)
@@ -207,6 +214,14 @@ if q journalctl -u rigd -o cat --no-pager | grep -E '^<[0-9a-z]+>'; then
 fi
 [ -n "$(q journalctl -t rigd -n 1 -o cat --no-pager)" ] || fail "no SYSLOG_IDENTIFIER=rigd"
 say "ok: priorities: warning lines at -p warning, info at 6, no <...> text"
+# The run's lines carry RUN_ID= and STEP= (journald's native protocol).
+run1=$(q sh -c 'ls /var/lib/rigd/runs | head -1')
+ct sh -c "journalctl -u rigd -o verbose --no-pager RUN_ID=$run1 | grep -E '^ +(RUN_ID|STEP|PRIORITY|MESSAGE)=' | tail -8"
+[ "$(q journalctl -u rigd -o cat --no-pager RUN_ID="$run1" | grep -c aborted)" -ge 1 ] ||
+  fail "journalctl RUN_ID=$run1 does not show the run's abort"
+q journalctl -u rigd -o verbose --no-pager RUN_ID="$run1" | grep -qE '^ +STEP=[0-9]+$' ||
+  fail "the run's journal lines have no STEP="
+say "ok: journalctl RUN_ID=$run1 shows the run's lines, with STEP="
 
 # 8. systemctl stop mid-run: rigd stops cleanly within TimeoutStopSec.
 ct runuser -u op -- rigctl start --label deploy-test-stop || fail "rigctl start (run 2)"
@@ -230,7 +245,26 @@ wait_for 90 "the watchdog restarted rigd" restarted || { ct systemctl status rig
 ct sh -c 'journalctl -u rigd --no-pager -o cat | grep -i -m2 watchdog'
 ct systemctl show rigd -p MainPID -p NRestarts -p StatusText
 
-# 10. A configuration typo stops the service: failed, exit 2, no loop
+# 10. The rig off: rigd starts anyway (active, READY) and says what it waits
+# for; once the emulator answers it is ready. The status after the restart
+# names the last run (run 2, stopped mid-run).
+say "systemctl stop rigsim; systemctl restart rigd (the rig off)"
+ct systemctl stop rigsim.service
+ct timeout 20 systemctl restart rigd.service || fail "rigd does not start with the rig off"
+ct systemctl show rigd -p ActiveState -p SubState -p StatusText
+[ "$(prop rigd ActiveState)" = active ] || fail "rigd is not active with the rig off"
+waiting() { prop rigd StatusText | grep -q "^waiting for the rig: turntable not answering"; }
+wait_for 10 "STATUS waiting for the rig" waiting || fail "STATUS does not say what rigd waits for"
+ct runuser -u op -- rigctl status
+q runuser -u op -- rigctl status | grep -q "last run .*recorded before rigd started" ||
+  fail "rigctl status after the restart does not name the last run"
+ct systemctl start rigsim.service
+ready() { prop rigd StatusText | grep -q "^idle"; }
+wait_for 30 "STATUS idle once the emulator answers" ready || fail "rigd not ready after rigsim started"
+say "STATUS: $(prop rigd StatusText)"
+ct sh -c 'journalctl -u rigd -o cat --no-pager -n 40 | grep -E "rig (not )?ready"'
+
+# 11. A configuration typo stops the service: failed, exit 2, no loop
 # (systemctl restart resets NRestarts: any automatic restart counts).
 ct sed -i 's/^dwell_s = /dwel_s = /' /etc/rigd/rigd.toml
 say "systemctl restart rigd (with dwel_s)"

@@ -1,10 +1,12 @@
-// rigd's configuration: a TOML file (systemd/rigd.toml is the commented
-// example). Every key is checked: an unknown key or a bad value throws
-// rig::InputError naming the file, the key and the fix (rigd exits 2).
+// rigd's configuration: a TOML file (the commented example is systemd/rigd.toml,
+// installed as /etc/rigd/rigd.toml.example). Every key is checked: an unknown key
+// or a bad value throws rig::InputError naming the file, the key and the fix
+// (rigd exits 2).
 #pragma once
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "rig/calib/earth.h"
 #include "rig/calib/units.h"
@@ -12,6 +14,8 @@
 namespace rig::daemon {
 
 inline constexpr const char* kDefaultConfigPath = "/etc/rigd/rigd.toml";
+/// Where the package (and `cmake --install`) puts the commented example.
+inline constexpr const char* kExampleConfigPath = "/etc/rigd/rigd.toml.example";
 
 /// How the plan is run; SI inside.
 struct PlanConfig {
@@ -30,12 +34,11 @@ struct Config {
   std::string turntable = "modbus-tcp:127.0.0.1:1502";
   std::string imu = "socketcand:127.0.0.1:29536:can0";
   std::string gpio = "none";
-  double imu_rate_hz = 200.0;       ///< nominal IMU sample rate (Hz)
-  double imu_timeout_s = 0.5;       ///< no sample for this long (wall s) = dropout
-  double table_poll_s = 0.02;       ///< slowest turntable state poll period (wall s)
-  double table_rate_hz = 20.0;      ///< table.csv rows per sensor second to aim for (Hz, >= 10)
-  double preflight_s = 2.0;         ///< IMU stream checked over this much sensor time (s)
-  double connect_timeout_s = 10.0;  ///< give up on the rig at start-up after this (wall s)
+  double imu_rate_hz = 200.0;   ///< nominal IMU sample rate (Hz)
+  double imu_timeout_s = 0.5;   ///< no sample for this long (wall s) = dropout
+  double table_poll_s = 0.02;   ///< slowest turntable state poll period (wall s)
+  double table_rate_hz = 20.0;  ///< table.csv rows per sensor second to aim for (Hz, >= 10)
+  double preflight_s = 2.0;     ///< IMU stream checked over this much sensor time (s)
   // [site]
   double latitude_deg = 45.0;
   double height_m = 0.0;
@@ -60,6 +63,9 @@ struct Config {
   double idle_timeout_s = 300.0;  ///< a session with no request and no line sent is closed
   // [log]
   std::string log_level = "info";
+  /// Settings accepted from older files that no longer do anything, one
+  /// line each naming the file and the key (rigd logs them as warnings).
+  std::vector<std::string> warnings;
 
   Site site() const;
 };

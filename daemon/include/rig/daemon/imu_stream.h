@@ -148,6 +148,8 @@ class ImuStream {
 
   StreamHealth health() const;
   LiveFit live() const;
+  /// Sensor seconds per wall second over the last window (0 before one).
+  double time_scale() const { return time_scale_.load(std::memory_order_relaxed); }
   /// Sensor time of the newest sample (s); NaN before the first.
   double last_t() const { return last_t_.load(std::memory_order_relaxed); }
   /// A write to the run failed ("" none).

@@ -21,7 +21,10 @@ std::string report_figures(const Run& run, const std::filesystem::path& dir, con
 
 /// The keys it adds to outcome.json: "solve" = "done" | "rejected" (with
 /// "solve_problems", nothing written but report.txt) | "failed" (with
-/// "solve_error"), "imu_samples", "solve_s".
-nlohmann::json solve_run_directory(const std::filesystem::path& dir, const std::string& id);
+/// "solve_error"), "imu_samples", "solve_s". `steps_planned` > the steps
+/// recorded: the run was aborted, and parameters its steps leave
+/// unobservable are put down to the abort, not to the plan.
+nlohmann::json solve_run_directory(const std::filesystem::path& dir, const std::string& id,
+                                   int steps_planned = 0);
 
 }  // namespace rig::daemon

@@ -18,6 +18,7 @@ namespace rig::drivers {
 /// What every driver takes from rigd's configuration.
 struct TurntableSettings {
   std::chrono::microseconds poll_period{50000};  ///< state poll (CANopen: SYNC) period
+  int connect_attempts = 3;                      ///< by connect() (a caller that retries itself: 1)
   /// Driver events worth a log line (EMCY, heartbeat loss, ...); empty = stderr.
   std::function<void(const std::string&)> log;
 };
