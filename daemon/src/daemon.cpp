@@ -94,8 +94,8 @@ struct Daemon::Impl {
   bool rig_up_logged = false;
   std::chrono::steady_clock::time_point connected_at{};
   /// Driver events (EMCY, heartbeat loss: a few at once) and the poll
-  /// period (re-evaluated every cycle): repeats bounded.
-  LogLimit driver_log{kRigLogInterval, 5}, poll_log{kRigLogInterval};
+  /// period (re-evaluated every cycle; a run's start and end): repeats bounded.
+  LogLimit driver_log{kRigLogInterval, 5}, poll_log{kRigLogInterval, 2};
   drivers::SafetyTrip trip = drivers::SafetyTrip::none;
 
   std::shared_ptr<Sequencer> seq;  ///< current or last run

@@ -181,6 +181,9 @@ say "systemctl enable --now rigsim rigd"
 ct systemctl enable --now rigsim.service rigd.service || fail "systemctl enable --now rigsim rigd"
 ct systemctl status rigd --no-pager -n 0 | head -12
 say "STATUS: $(prop rigd StatusText)"
+# rigd is READY at once (the control socket answers); the rig a moment later.
+ready() { prop rigd StatusText | grep -q "^idle"; }
+wait_for 30 "STATUS idle: the rig answers" ready || fail "rigd does not get ready with rigsim running"
 ct runuser -u op -- rigctl status || fail "rigctl status as op (group rigd)"
 outsider=$(q runuser -u outsider -- rigctl status) && fail "rigctl status as a user outside group rigd succeeded"
 printf '# runuser -u outsider -- rigctl status\n%s\n' "$outsider" | tee -a "$LOG"
@@ -217,10 +220,10 @@ say "ok: priorities: warning lines at -p warning, info at 6, no <...> text"
 # The run's lines carry RUN_ID= and STEP= (journald's native protocol).
 run1=$(q sh -c 'ls /var/lib/rigd/runs | head -1')
 ct sh -c "journalctl -u rigd -o verbose --no-pager RUN_ID=$run1 | grep -E '^ +(RUN_ID|STEP|PRIORITY|MESSAGE)=' | tail -8"
-[ "$(q journalctl -u rigd -o cat --no-pager RUN_ID="$run1" | grep -c aborted)" -ge 1 ] ||
+run_lines=$(q journalctl -u rigd -o verbose --no-pager RUN_ID="$run1")
+printf '%s\n' "$run_lines" | grep -q "MESSAGE=run $run1: aborted" ||
   fail "journalctl RUN_ID=$run1 does not show the run's abort"
-q journalctl -u rigd -o verbose --no-pager RUN_ID="$run1" | grep -qE '^ +STEP=[0-9]+$' ||
-  fail "the run's journal lines have no STEP="
+printf '%s\n' "$run_lines" | grep -qE '^ +STEP=[0-9]+$' || fail "the run's journal lines have no STEP="
 say "ok: journalctl RUN_ID=$run1 shows the run's lines, with STEP="
 
 # 8. systemctl stop mid-run: rigd stops cleanly within TimeoutStopSec.
@@ -259,7 +262,6 @@ ct runuser -u op -- rigctl status
 q runuser -u op -- rigctl status | grep -q "last run .*recorded before rigd started" ||
   fail "rigctl status after the restart does not name the last run"
 ct systemctl start rigsim.service
-ready() { prop rigd StatusText | grep -q "^idle"; }
 wait_for 30 "STATUS idle once the emulator answers" ready || fail "rigd not ready after rigsim started"
 say "STATUS: $(prop rigd StatusText)"
 ct sh -c 'journalctl -u rigd -o cat --no-pager -n 40 | grep -E "rig (not )?ready"'
@@ -279,6 +281,8 @@ printf '# journalctl -u rigd -p err -o cat\n%s\n' "$errs" | tee -a "$LOG"
 [ "$(printf '%s\n' "$errs" | grep -c dwel_s)" = 1 ] ||
   fail "the typo's message is not in the journal at priority err exactly once"
 ct sed -i 's/^dwel_s = /dwell_s = /' /etc/rigd/rigd.toml
+# This test started rigd five times within a minute: StartLimitBurst=5.
+ct systemctl reset-failed rigd.service
 ct systemctl restart rigd.service || fail "rigd does not start again after the fix"
 ct systemctl is-active rigd.service rigsim.service || fail "services not active at the end"
 
