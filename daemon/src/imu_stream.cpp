@@ -265,9 +265,9 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
     ++win_n_;
     const double span = t - win_t0_;
     const double wall = std::chrono::duration<double>(now - win_wall0_).count();
-    // A sensor second, and a quarter of a wall second: the samples of a
-    // batch share their read's time (idle: kIdleBatch apart).
-    if (span >= 1.0 && wall >= 0.25) {
+    // A sensor second; idle also a quarter of a wall second: the samples
+    // of a batch share their read's time (idle reads are kIdleBatch apart).
+    if (span >= 1.0 && (writer_ || wall >= 0.25)) {
       rate_hz_meas_.store(static_cast<double>(win_n_) / span, std::memory_order_relaxed);
       wall_rate_hz_.store(static_cast<double>(win_n_) / wall, std::memory_order_relaxed);
       time_scale_.store(span / wall, std::memory_order_relaxed);
@@ -282,14 +282,16 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
 
 void ImuStream::run() {
   std::array<drivers::ImuReading, 256> buf{};
+  size_t n = 0;
   while (!stopping_.load(std::memory_order_relaxed)) {
     // Idle (no run), the samples only feed the health counters: take them
-    // a batch at a time rather than waking for each (a run's samples are
-    // read as they come, for the live navigation's latency).
-    if (!writer_ && !mb_pending_.load(std::memory_order_acquire))
+    // a batch at a time rather than waking for each, unless the last read
+    // filled the buffer (a fast stream: more is waiting). A run's samples
+    // are read as they come, for the live navigation's latency.
+    if (!writer_ && n < buf.size() && !mb_pending_.load(std::memory_order_acquire))
       std::this_thread::sleep_for(kIdleBatch);
     if (mb_pending_.load(std::memory_order_acquire)) take_mailbox();
-    size_t n = 0;
+    n = 0;
     try {
       n = src_.read(buf, std::chrono::milliseconds(50));
       if (n > 0) {

@@ -51,10 +51,7 @@ size_t CanImuSource::read(std::span<ImuReading> out, std::chrono::milliseconds t
   bool waited = false;
   while (n < out.size()) {
     if (frames_pos_ == frames_len_) {
-      // Block only while nothing is in hand; then take what is queued. One
-      // receive takes all the transport has read: after samples came of it,
-      // return them (asking again would be a syscall that finds nothing).
-      if (waited && n > 0) break;
+      // Block only while nothing is in hand; then take what is queued.
       const bool block = n == 0 && !waited;
       try {
         frames_len_ = transport_->receive(frames_, block ? timeout : std::chrono::milliseconds(0));
