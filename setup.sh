@@ -5,8 +5,11 @@
 #   ./setup.sh            install packages only (idempotent, offline when done)
 #   ./setup.sh build      + configure and build the Release tree (build/)
 #   ./setup.sh demo       + record an emulated paper run and calibrate it
-#   ./setup.sh test       + Release ctest, then ASan+UBSan Debug ctest, then
-#                           every fuzzer for 30 s (clang tree build-fuzz/)
+#   ./setup.sh test       + Release ctest (all but the fault matrix), then
+#                           ASan+UBSan Debug ctest (all but the slow tests,
+#                           with the fault matrix: rigd and the emulator
+#                           under the sanitizers), then every fuzzer for 30 s
+#                           (clang tree build-fuzz/)
 #
 # Runs as root on a fresh Debian 12 (bookworm); uses sudo only when not root.
 set -euo pipefail
@@ -65,7 +68,7 @@ case "${1:-}" in
     ;;
   test)
     build_release
-    (cd build && ctest --output-on-failure -j "$JOBS")
+    (cd build && ctest --output-on-failure -j "$JOBS" -LE fault)
     build_asan
     (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
       ctest --output-on-failure -j "$JOBS" -LE slow)

@@ -189,7 +189,10 @@ struct RigFixture {
   fs::path dir;
   int modbus_port = 0, can_port = 0;
   int gpio_port = 0;  ///< > 0: the emulator serves its GPIO lines here and rigd reads them (sim:)
+  /// > 0: rigd reaches that link through this port instead (a test's proxy).
+  int modbus_via = 0, can_via = 0, gpio_via = 0;
   double time_scale = 100, imu_rate_hz = 100;
+  double preflight_s = 2;  ///< [rig] preflight_s (sensor s)
   std::string plan_extra;  ///< extra [plan] lines
   std::string rig_extra;   ///< extra [rig] lines
   std::string control_extra;
@@ -236,11 +239,13 @@ struct RigFixture {
   }
   void write_config() {
     std::ofstream o(config());
-    o << "[rig]\nturntable = \"modbus-tcp:127.0.0.1:" << modbus_port << "\"\n"
-      << "imu = \"socketcand:127.0.0.1:" << can_port << ":can0\"\n"
-      << "gpio = \"" << (gpio_port > 0 ? "sim:" + gpio_address() : std::string("emulated"))
+    auto via = [](int proxy, int port) { return std::to_string(proxy > 0 ? proxy : port); };
+    o << "[rig]\nturntable = \"modbus-tcp:127.0.0.1:" << via(modbus_via, modbus_port) << "\"\n"
+      << "imu = \"socketcand:127.0.0.1:" << via(can_via, can_port) << ":can0\"\n"
+      << "gpio = \""
+      << (gpio_port > 0 ? "sim:127.0.0.1:" + via(gpio_via, gpio_port) : std::string("emulated"))
       << "\"\nimu_rate_hz = " << imu_rate_hz << "\n"
-      << "table_poll_s = 0.002\npreflight_s = 2\n"
+      << "table_poll_s = 0.002\npreflight_s = " << preflight_s << "\n"
       << rig_extra << "[site]\nlatitude_deg = 45.0\ngravity_mps2 = 9.8\nearth_rate_dph = 15.04107\n"
       << "[plan]\nalign_s = 20\ndwell_s = 20\nrate_dps = 1\naccel_dps2 = 5\nmove_rate_dps = 10\n"
       << plan_extra << "[storage]\ndir = \"" << runs().string() << "\"\n"
@@ -289,5 +294,27 @@ struct RigFixture {
     return false;
   }
 };
+
+/// Polls status until rig.ready equals `want`; false on timeout.
+inline bool wait_ready_is(RigFixture& rig, bool want, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    const json s = rig.request({{"cmd", "status"}});
+    if (s.is_object() && s["rig"].value("ready", !want) == want) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+/// Waits (up to 10 s) for the final outcome.json (after the end-of-run solve).
+inline json final_outcome(const fs::path& dir) {
+  json oc;
+  for (int i = 0; i < 500; ++i) {
+    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
+    if (oc.is_object() && oc.value("solve", "") != "pending") break;
+    std::this_thread::sleep_for(20ms);
+  }
+  return oc;
+}
 
 }  // namespace rig::daemon::test

@@ -209,17 +209,6 @@ TEST(Hil, KillNineThenRestartListsInterrupted) {
   EXPECT_EQ(runs[0]["state"], "interrupted");
 }
 
-/// Polls status until rig.ready equals `want`; false on timeout.
-bool wait_ready_is(RigFixture& rig, bool want, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    const json s = rig.request({{"cmd", "status"}});
-    if (s.is_object() && s["rig"].value("ready", !want) == want) return true;
-    std::this_thread::sleep_for(50ms);
-  }
-  return false;
-}
-
 /// Starts a short run (3 s windows) and waits for its end; returns its status.
 json short_run(RigFixture& rig) {
   const json r = rig.request(
@@ -318,17 +307,6 @@ TEST(Hil, EstopMidRotationAborts) {
   EXPECT_EQ(oc["phase_at_end"], "rotate");
   const rig::Run rec = read_run(dir);
   EXPECT_GE(rec.steps.size(), 1u);
-}
-
-/// Waits for the final outcome.json (after the end-of-run solve).
-json final_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
 }
 
 // GIVEN a run in a rotation, rigd reading the emulator's GPIO lines (sim:)

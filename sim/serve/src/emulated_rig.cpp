@@ -88,6 +88,10 @@ Refusal SimTable::set_limits(int axis, double max_rate, double max_accel) {
 }
 
 void SimTable::stop_all(uint16_t fault_code) {
+  if (fault_code == 0) {
+    ++stops_commanded_;
+    last_stop_commanded_t_s_ = table_.now();
+  }
   for (int a = 0; a < kNumAxes; ++a) {
     table_.command_off(a);
     if (fault_code != 0 && table_.status(a).fault_code == kFaultNone)

@@ -16,6 +16,7 @@
 #include "rig/sim/serve/emulated_rig.h"
 #include "rig/sim/serve/gpio_server.h"
 #include "rig/sim/serve/serve.h"
+#include "rig/sim/serve/serve_status.h"
 #include "rig/sim/serve/turntable_registry.h"
 
 namespace rig::sim::serve {
@@ -44,8 +45,10 @@ struct ServeArgs {
   std::string truth_out;
   double duration_s = 0.0;
   std::vector<std::string> canopen_faults;  ///< --canopen-fault, see canopen_serve.h
-  std::string gpio;  ///< rig-gpio/1 listen address ("" = no GPIO lines served)
+  std::string gpio;        ///< rig-gpio/1 listen address ("" = no GPIO lines served)
+  std::string status_out;  ///< the table's state, rewritten every kStatusEvery ("" = none)
 };
+constexpr auto kStatusEvery = std::chrono::milliseconds(20);  // wall
 
 int run_serve(const ServeArgs& a) {
   // Handlers first: a SIGTERM during start-up is a clean stop too.
@@ -107,9 +110,19 @@ int run_serve(const ServeArgs& a) {
                s.name.c_str(), static_cast<unsigned long long>(a.seed), a.turntable.c_str(),
                s.imu_rate_hz, a.imu.c_str(), a.time_scale);
   bool estop = false, interlock_open = false;
+  auto write_status = [&] {
+    if (a.status_out.empty()) return;
+    std::lock_guard lk(table_mutex);
+    write_serve_status(a.status_out, table);
+  };
+  auto status_at = std::chrono::steady_clock::now();
   while (!g_stop && !pub.done()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
     turntable->poll(sim_now());
+    if (const auto now = std::chrono::steady_clock::now(); now - status_at >= kStatusEvery) {
+      status_at = now;
+      write_status();
+    }
     // The table's own inputs, for safety tests: SIGUSR1 asserts the e-stop,
     // SIGUSR2 opens the door interlock (both latch until restart). With
     // --gpio the same button drives the GPIO line too, as one wired to both.
@@ -131,6 +144,7 @@ int run_serve(const ServeArgs& a) {
   pub.stop();
   if (gpio) gpio->stop();
   turntable->stop();
+  write_status();
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::fprintf(stderr,
@@ -190,6 +204,10 @@ ServeCommand add_serve_command(CLI::App& app) {
                   "serve the rig's GPIO lines (e-stop, interlock, ready) on HOST:PORT, protocol "
                   "rig-gpio/1 (proto/gpio-tcp.md); rigd reads them with gpio = \"sim:HOST:PORT\", "
                   "`rigsim gpio HOST:PORT --estop on` drives them");
+  sub->add_option("--status-out", args->status_out,
+                  "rewrite FILE every 20 ms (wall) with the table as the emulator sees it: each "
+                  "axis's mode, angle, rate, motion and fault code, and the stops commanded so "
+                  "far (JSON, rigsim-serve-status/1; for tests)");
   sub->add_option("--canopen-fault", args->canopen_faults,
                   "with a canopen: turntable, inject a drive fault at a simulated time: "
                   "silence:AXIS@T (power lost) or emcy:AXIS:CODE@T (repeatable)");

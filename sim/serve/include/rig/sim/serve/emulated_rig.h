@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <mutex>
 
 #include "rig/sim/scenario.h"
@@ -45,9 +46,15 @@ class SimTable final : public TableBackend {
 
   Turntable& turntable() { return table_; }
   const Turntable& turntable() const { return table_; }
+  /// Stops the master commanded (stop_all(0)) so far, and the simulated
+  /// time of the newest (NaN: none).
+  uint64_t stops_commanded() const { return stops_commanded_; }
+  double last_stop_commanded_t_s() const { return last_stop_commanded_t_s_; }
 
  private:
   Turntable table_;
+  uint64_t stops_commanded_ = 0;
+  double last_stop_commanded_t_s_ = std::numeric_limits<double>::quiet_NaN();
   std::array<double, kNumAxes> max_rate_{}, max_accel_{};  ///< master's limits (rad/s, rad/s^2)
   bool estop_ = false, interlock_ = true;
 };
