@@ -444,7 +444,9 @@ struct RunWriter::File {
       ssize_t n = ::write(fd, buf.data() + off, buf.size() - off);
       if (n < 0) {
         if (errno == EINTR) continue;
-        throw InputError(path.string() + ": write failed (" + std::strerror(errno) + ")");
+        const int err = errno;
+        buf.erase(0, off);  // what reached the file is not written again by a retry
+        throw InputError(path.string() + ": write failed (" + std::strerror(err) + ")");
       }
       off += static_cast<size_t>(n);
     }

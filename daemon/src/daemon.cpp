@@ -17,6 +17,7 @@
 #include "rig/daemon/control_server.h"
 #include "rig/daemon/imu_stream.h"
 #include "rig/daemon/plan_store.h"
+#include "rig/daemon/run_solve.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/sd_notify.h"
 #include "rig/daemon/sequencer.h"
@@ -562,6 +563,8 @@ Daemon::~Daemon() {
 int Daemon::run() {
   Impl& d = *impl_;
   d.store.ensure();
+  for (const auto& id : settle_interrupted_solves(d.cfg.storage_dir))
+    spdlog::warn("run {}: its end-of-run solve was cut short (rigd stopped); marked failed", id);
   d.open_listeners();
   d.start_connector();
   d.signals.async_wait([&d](boost::system::error_code ec, int) {

@@ -10,6 +10,12 @@ namespace rig::daemon {
 using Clock = std::chrono::steady_clock;
 
 namespace {
+// The recording reaches the disk at least this often, in wall time and in
+// sensor time (an emulator at a time scale runs the sensor clock faster):
+// a kill loses at most the newer part.
+constexpr auto kFlushWall = std::chrono::milliseconds(250);
+constexpr double kFlushSensorS = 0.5;
+
 int64_t ns_of(Clock::time_point t) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
 }
@@ -61,6 +67,11 @@ void ImuStream::begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable
     });
     subscribed_ = table;
   }
+  {
+    std::lock_guard lk(err_m_);
+    storage_error_.clear();  // the last run's: this one writes to a new directory
+    storage_error_t_s_ = kNaN;
+  }
   std::lock_guard lk(mb_m_);
   mb_writer_ = std::move(w);
   mb_table_ = table;
@@ -89,6 +100,11 @@ void ImuStream::end_recording(std::function<void(const std::string&)> done) {
 std::string ImuStream::storage_error() const {
   std::lock_guard lk(err_m_);
   return storage_error_;
+}
+
+double ImuStream::storage_error_t_s() const {
+  std::lock_guard lk(err_m_);
+  return storage_error_t_s_;
 }
 
 StreamHealth ImuStream::health() const {
@@ -139,6 +155,8 @@ void ImuStream::take_mailbox() {
       aligned_ = false;
       latency_.reset();
       last_flush_ = Clock::now();
+      flushed_t_s_ = -std::numeric_limits<double>::infinity();
+      storage_failed_ = false;
     }
     if (mb_step_) {
       const bool new_step = mb_step_->step != step_.step;
@@ -203,11 +221,16 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
   }
   t_prev_ = s.t_s;
 
-  if (writer_) {
+  if (writer_ && !storage_failed_) {
     try {
-      writer_->append_imu(s);  // into a reserved buffer: no allocation
+      writer_->append_imu(s);                       // into a reserved buffer: no allocation
+      if (s.t_s - flushed_t_s_ >= kFlushSensorS) {  // a write every kFlushSensorS, not per sample
+        writer_->flush();
+        flushed_t_s_ = s.t_s;
+        last_flush_ = now;
+      }
     } catch (const std::exception& e) {
-      note_storage_error(e.what());
+      note_storage_error(e.what(), s.t_s);
     }
   }
 
@@ -301,7 +324,7 @@ void ImuStream::run() {
     }
     const auto now = Clock::now();
     for (size_t i = 0; i < n; ++i) on_sample(buf[i], now);
-    if (!writer_) continue;
+    if (!writer_ || storage_failed_) continue;
     try {
       // Table rows: every poll since the last batch, each stamped with the
       // sensor time of its instant, mapped through the newest sample.
@@ -316,19 +339,23 @@ void ImuStream::run() {
           writer_->append_table(t, e.angle_rad);
         }
       }
-      if (now - last_flush_ >= std::chrono::milliseconds(250)) {
+      if (now - last_flush_ >= kFlushWall) {
         writer_->flush();
         last_flush_ = now;
+        flushed_t_s_ = t_prev_;
       }
     } catch (const std::exception& e) {
-      note_storage_error(e.what());
+      note_storage_error(e.what(), t_prev_);
     }
   }
 }
 
-void ImuStream::note_storage_error(const char* what) {
+void ImuStream::note_storage_error(const char* what, double t_s) {
+  storage_failed_ = true;
   std::lock_guard lk(err_m_);
-  if (storage_error_.empty()) storage_error_ = what;
+  if (!storage_error_.empty()) return;
+  storage_error_ = what;
+  storage_error_t_s_ = t_s;
 }
 
 }  // namespace rig::daemon

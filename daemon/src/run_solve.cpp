@@ -10,6 +10,7 @@
 #include "rig/calib/run_quality.h"
 #include "rig/calib/separated_solver.h"
 #include "rig/calib/systematic_solver.h"
+#include "rig/daemon/run_store.h"
 
 namespace rig::daemon {
 
@@ -129,6 +130,28 @@ json solve_run_directory(const fs::path& dir, const std::string& id) {
     result["solve_error"] = e.what();
   }
   return result;
+}
+
+std::vector<std::string> settle_interrupted_solves(const fs::path& storage_dir) {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(storage_dir, ec)) {
+    if (!e.is_directory()) continue;
+    json oc = read_json_file(e.path() / "outcome.json");
+    if (!oc.is_object() || oc.value("solve", "") != "pending") continue;
+    oc["solve"] = "failed";
+    oc["solve_error"] =
+        "rigd stopped during the end-of-run solve; solve the recording with "
+        "`rigcal solve " +
+        e.path().string() + "`";
+    try {
+      write_json_atomic(e.path() / "outcome.json", oc);
+      ids.push_back(e.path().filename().string());
+    } catch (const std::exception&) {
+      // A read-only or full store: the run stays "pending"; rigd still starts.
+    }
+  }
+  return ids;
 }
 
 }  // namespace rig::daemon

@@ -24,7 +24,12 @@ void write_json_atomic(const fs::path& file, const nlohmann::json& j) {
   {
     std::ofstream o(tmp);
     o << j.dump(2) << "\n";
-    if (!o) throw InputError(tmp.string() + ": cannot write");
+    o.close();  // the write happens here: a full disk fails it
+    if (!o) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError(tmp.string() + ": cannot write (disk full?)");
+    }
   }
   fs::rename(tmp, file);
 }

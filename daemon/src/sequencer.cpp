@@ -118,6 +118,13 @@ void Sequencer::start(const json& options) {
                {"rig", {{"turntable", cfg_.turntable}, {"imu", cfg_.imu}, {"gpio", cfg_.gpio}}},
                {"options", options}};
   write_json_atomic(dir_ / "rigd-run.json", meta);
+  {
+    // Kept for outcome.json: a full disk must not leave the run without one.
+    std::ofstream r(reserve_path(), std::ios::binary);
+    r << std::string(kReserveBytes, '\n');
+    if (!r.flush())
+      throw InputError(reserve_path().string() + ": cannot write (is the disk full?)");
+  }
   rig_.stream.begin_recording(std::move(writer), &rig_.table);
 
   const auto st = rig_.table.state();
@@ -430,9 +437,20 @@ void Sequencer::amend_outcome(const std::string& key, const json& value) {
     json oc = read_json_file(dir_ / "outcome.json");
     if (!oc.is_object()) oc = json::object();
     oc[key] = value;
-    write_json_atomic(dir_ / "outcome.json", oc);
+    write_outcome(oc);
   } catch (const std::exception& e) {
     spdlog::error("run {}: recording {}: {}", id_, key, e.what());
+  }
+}
+
+void Sequencer::write_outcome(const json& oc) {
+  try {
+    write_json_atomic(dir_ / "outcome.json", oc);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    if (!fs::remove(reserve_path(), ec)) throw;
+    spdlog::warn("run {}: {}; writing it in the space kept for it", id_, e.what());
+    write_json_atomic(dir_ / "outcome.json", oc);
   }
 }
 
@@ -459,13 +477,17 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
   json oc = {{"state", state},
              {"reason", reason},
              {"ended", utc_now_iso()},
+             {"ended_t_s", std::isnan(sensor_now()) ? json(nullptr) : json(sensor_now())},
              {"steps_done", k_},
              {"steps_total", steps_.size()},
              {"phase_at_end", std::string(phase_name(at))},
              {"solve", "pending"}};
   if (!cleared_faults_.is_null()) oc["preflight_cleared_faults"] = cleared_faults_;
+  if (const double t = rig_.stream.storage_error_t_s(); std::isfinite(t))
+    oc["storage_error_t_s"] = t;
+  outcome_ = oc;
   try {
-    write_json_atomic(dir_ / "outcome.json", oc);
+    write_outcome(oc);
   } catch (const std::exception& e) {
     spdlog::error("run {}: {}", id_, e.what());
   }
@@ -481,10 +503,16 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
 }
 
 void Sequencer::solve_worker() {
-  const json result = solve_run_directory(dir_, id_);
+  // Nothing can be written to a full disk: no solve, and its reason.
+  const json result =
+      reason_.starts_with("storage: ")
+          ? json{{"solve", "failed"},
+                 {"solve_error", "not solved: the recording stopped (" + reason_ +
+                                     "); free space and run `rigcal solve " + dir_.string() + "`"}}
+          : solve_run_directory(dir_, id_);
   boost::asio::post(io_, [self = shared_from_this(), result] {
     json oc = read_json_file(self->dir_ / "outcome.json");
-    if (!oc.is_object()) oc = json::object();
+    if (!oc.is_object()) oc = self->outcome_;
     oc.update(result);
     oc["peak_rss_kb"] = self->peak_rss_kb_;
     if (!self->safety_.is_null()) oc["safety"] = self->safety_;
@@ -497,7 +525,7 @@ void Sequencer::solve_worker() {
                     {"latency_p99_us", h.latency_p99_us},
                     {"latency_max_us", h.latency_max_us}};
     try {
-      write_json_atomic(self->dir_ / "outcome.json", oc);
+      self->write_outcome(oc);
       std::ofstream s(self->dir_ / "summary.txt");
       s << "run " << self->id_ << ": " << self->state_
         << (self->reason_.empty() ? "" : " (" + self->reason_ + ")") << "\n"
@@ -510,6 +538,8 @@ void Sequencer::solve_worker() {
     } catch (const std::exception& e) {
       spdlog::error("run {}: {}", self->id_, e.what());
     }
+    std::error_code ec;
+    fs::remove(self->reserve_path(), ec);
     if (oc.value("solve", "") == "done")
       spdlog::info("run {}: calibration written to {}", self->id_,
                    (self->dir_ / "calibration.json").string());

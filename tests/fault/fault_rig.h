@@ -62,7 +62,9 @@ struct FaultRig : RigFixture {
 
   explicit FaultRig(const std::string& tag) : RigFixture("fault-" + tag) {
     plan_extra = "dir = \"" + dir.string() + "\"\n";
-    rig_extra = "imu_timeout_s = 0.5\n";
+    // As the HIL tests: rigd and the emulator under ASan on a loaded 2-core
+    // host see scheduling gaps of 0.5 s; the stalls below are longer.
+    rig_extra = "imu_timeout_s = 2\n";
     std::ofstream(dir / "short.toml")
         << "name = \"fault matrix\"\n[[position]]\nouter_deg = 0\nmiddle_deg = 0\ninner_deg = 0\n"
         << "  [[position.rotation]]\n  axis = \"outer\"\n  angle_deg = 90\n"

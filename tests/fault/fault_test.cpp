@@ -16,6 +16,7 @@ double sensor_t(const json& run_status) {
 }
 
 std::string outcome_text(const json& oc) {
+  if (!oc.is_object()) return "no outcome.json";
   std::string s = oc.value("state", "?");
   if (!oc.value("reason", "").empty()) s += ": " + oc.value("reason", "");
   if (oc.contains("abort_stop"))
@@ -38,19 +39,48 @@ void expect_plan_end_pose(const json& view) {
   EXPECT_EQ(view.value("stops_commanded", -1), 0) << view.dump();
 }
 
-/// An aborted run's stop: acknowledged only if the table took it (the
-/// emulator counted a commanded stop), and the table at rest afterwards.
+/// An aborted run's stop. Acknowledged: the table counted a commanded stop
+/// after the fault. Failed: the error is recorded, and the table stops all
+/// the same, by the stop rigd owes it once the link is back or by its own
+/// watchdog (fault code 3). Either way the table comes to rest.
 void expect_stopped_after_abort(FaultRig& rig, const json& oc, double fault_t_s) {
   ASSERT_TRUE(oc.contains("abort_stop")) << oc.dump(2);
-  const json view = rig.table_view_after(fault_t_s + 5.0);  // brakes: 10 deg/s at 5 deg/s^2
-  ASSERT_TRUE(view.is_object()) << rig.emulator->output();
-  EXPECT_TRUE(axes_at_rest(view)) << view.dump();
-  if (oc["abort_stop"].value("stop_acked", false)) {
-    EXPECT_GE(view.value("stops_commanded", 0), 1) << view.dump();
-    EXPECT_GE(view.value("last_stop_commanded_t_s", 0.0), fault_t_s) << view.dump();
-  } else {
-    EXPECT_FALSE(oc["abort_stop"].value("stop_error", "").empty()) << oc.dump(2);
+  const bool acked = oc["abort_stop"].value("stop_acked", false);
+  auto stopped = [&](const json& v) {
+    bool watchdog = false;
+    for (const auto& a : v["axes"]) watchdog = watchdog || a.value("fault_code", 0) == 3;
+    return axes_at_rest(v) && v.value("t_s", 0.0) > fault_t_s &&
+           (v.value("stops_commanded", 0) >= 1 || (!acked && watchdog));
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  json view = rig.table_view();
+  for (int i = 0; i < 1000 && !(view.is_object() && stopped(view)); ++i) {
+    std::this_thread::sleep_for(10ms);
+    view = rig.table_view();
   }
+  ASSERT_TRUE(view.is_object()) << rig.emulator->output();
+  EXPECT_TRUE(stopped(view)) << view.dump() << rig.rigd->output();
+  std::printf(
+      "FAULT MATRIX: the table at rest %.2f s (wall) after the run's end: %s\n",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+      view.value("stops_commanded", 0) >= 1 ? "stopped by rigd" : "stopped by its watchdog");
+  if (acked)
+    EXPECT_GE(view.value("last_stop_commanded_t_s", 0.0), fault_t_s) << view.dump();
+  else
+    EXPECT_FALSE(oc["abort_stop"].value("stop_error", "").empty()) << oc.dump(2);
+}
+
+/// Sensor time lost at the end of an aborted run: from imu.csv's last row
+/// to the later of the fault and the recording's end (outcome.json
+/// ended_t_s): at most 1 s.
+double lost_at_end(const ImuRecord& imu, const json& oc, double fault_t_s) {
+  const double ended = oc.value("ended_t_s", NAN);
+  EXPECT_TRUE(std::isfinite(ended)) << oc.dump(2);
+  EXPECT_TRUE(std::isfinite(imu.last_t_s)) << "imu.csv has no complete row";
+  const double lost = std::max(0.0, std::max(fault_t_s, ended) - imu.last_t_s);
+  EXPECT_LE(lost, 1.0) << "fault at " << fault_t_s << " s, the recording ended at " << ended
+                       << " s, imu.csv ends at " << imu.last_t_s << " s";
+  return lost;
 }
 
 // ---- the table stalls (SIGSTOP, SIGCONT of the emulator) ----------------------
@@ -98,8 +128,7 @@ TEST(FaultMatrix, TableStall3sAbortsAndRecovers) {
   EXPECT_TRUE(contains(reason, "imu dropout") || contains(reason, "turntable: link lost"))
       << reason;
   expect_stopped_after_abort(rig, oc, fault_t);
-  const double lost = std::max(0.0, fault_t - rig.imu().last_t_s);
-  EXPECT_LE(lost, 1.0);
+  const double lost = lost_at_end(rig.imu(), oc, fault_t);
   rig.expect_recovery("table stall 3 s", outcome_text(oc), lost);
 }
 
@@ -134,8 +163,7 @@ TEST(FaultMatrix, TableGoneAndBack) {
   const json view = rig.table_view_after(1.0);
   EXPECT_TRUE(axes_at_rest(view)) << view.dump();
   for (const auto& a : view["axes"]) EXPECT_EQ(a.value("mode", ""), "off") << view.dump();
-  const double lost = std::max(0.0, fault_t - rig.imu().last_t_s);
-  EXPECT_LE(lost, 1.0);
+  const double lost = lost_at_end(rig.imu(), oc, fault_t);
   rig.expect_recovery("table gone and back", outcome_text(oc), lost);
 }
 
@@ -161,8 +189,7 @@ TEST(FaultMatrix, ImuGoneAndBack) {
   expect_stopped_after_abort(rig, oc, fault_t);
   std::this_thread::sleep_for(1s);
   rig.imu_link->restore();
-  const double lost = std::max(0.0, fault_t - rig.imu().last_t_s);
-  EXPECT_LE(lost, 1.0);
+  const double lost = lost_at_end(rig.imu(), oc, fault_t);
   rig.expect_recovery("IMU gone and back", outcome_text(oc), lost);
 }
 
@@ -296,7 +323,7 @@ TEST(FaultMatrix, RigdKilledInTheSolve) {
 
 // ---- storage full --------------------------------------------------------------
 
-// GIVEN rigd's storage directory on a 1 MiB tmpfs (rigd in its own mount
+// GIVEN rigd's storage directory on a 2 MiB tmpfs (rigd in its own mount
 //       namespace: `unshare -rm`, so no root is needed and nothing leaks)
 // WHEN a run fills it
 // THEN the run aborts naming the storage, outcome.json says so, the table is
@@ -311,7 +338,7 @@ TEST(FaultMatrix, StorageFull) {
   rig.write_config();
   rig.rigd = std::make_unique<Process>(
       std::vector<std::string>{"/usr/bin/unshare", "-rm", "/bin/sh", "-c",
-                               "mount -t tmpfs -o size=1m rigd-runs '" + rig.runs().string() +
+                               "mount -t tmpfs -o size=2m rigd-runs '" + rig.runs().string() +
                                    "' && exec '" + bin("rigd") + "' --config '" +
                                    rig.config().string() + "'"},
       rig.dir / "rigd.log");
@@ -319,18 +346,24 @@ TEST(FaultMatrix, StorageFull) {
   // rigd's view of its storage: through its own mount namespace.
   const fs::path seen = fs::path("/proc/" + std::to_string(rig.rigd->pid()) + "/root");
   auto in_ns = [&](const fs::path& p) { return seen / p.relative_path(); };
-  ASSERT_TRUE(rig.start_short(40, 40).value("ok", false));
+  ASSERT_TRUE(rig.start_short(80, 80).value("ok", false));  // ~190 s: 2.6 MB
   const json end = rig.wait_end();
   ASSERT_FALSE(end.is_null());
   const fs::path dir = in_ns(rig.run_dir());
   const json oc = final_outcome(dir);
+  ASSERT_TRUE(oc.is_object()) << "no outcome.json in " << dir << ": "
+                              << run({"/bin/ls", "-la", dir.string()}, rig.dir).second
+                              << rig.rigd->output();
   EXPECT_EQ(oc.value("state", ""), "aborted") << oc.dump(2) << rig.rigd->output();
   EXPECT_TRUE(contains(oc.value("reason", ""), "storage")) << oc.dump(2);
-  const double abort_t = sensor_t(end);
-  if (oc.contains("abort_stop")) expect_stopped_after_abort(rig, oc, abort_t);
+  // The fault: the write that failed, at the sensor time of its sample.
+  const double fault_t = oc.value("storage_error_t_s", NAN);
+  EXPECT_TRUE(std::isfinite(fault_t)) << oc.dump(2);
+  if (oc.contains("abort_stop")) expect_stopped_after_abort(rig, oc, fault_t);
   const ImuRecord imu = read_imu_times(dir / "imu.csv", rig.imu_rate_hz);
-  const double lost = std::max(0.0, abort_t - imu.last_t_s);
-  EXPECT_LE(lost, 1.0) << "aborted at " << abort_t << " s, imu.csv ends at " << imu.last_t_s;
+  const double lost = std::max(0.0, fault_t - imu.last_t_s);
+  EXPECT_LE(lost, 1.0) << "the write failed at " << fault_t << " s, imu.csv ends at "
+                       << imu.last_t_s << " s";
   EXPECT_EQ(imu.disorder, 0u) << "imu.csv has rows written twice";
   EXPECT_FALSE(fs::exists(dir / ".outcome-reserve"));
   // The operator frees the space: the faulted run's imu.csv goes.
@@ -379,8 +412,7 @@ TEST(FaultMatrix, EstopWhileTheTableLinkReconnects) {
   ASSERT_TRUE(oc.contains("safety")) << oc.dump(2) << rig.rigd->output();
   EXPECT_EQ(oc["safety"].value("trip", ""), "estop");
   EXPECT_FALSE(oc["safety"].value("stop_acked", true)) << oc.dump(2);
-  const double lost = std::max(0.0, fault_t - rig.imu().last_t_s);
-  EXPECT_LE(lost, 1.0);
+  const double lost = lost_at_end(rig.imu(), oc, fault_t);
   std::tie(rc, out) = rig.rigsim_gpio({"--estop", "off"});
   ASSERT_EQ(rc, 0) << out;
   rig.expect_recovery("e-stop during the table's reconnect", outcome_text(oc), lost);

@@ -152,11 +152,13 @@ class ImuStream {
   double last_t() const { return last_t_.load(std::memory_order_relaxed); }
   /// A write to the run failed ("" none).
   std::string storage_error() const;
+  /// The sensor time of the sample being written when it failed (NaN: none).
+  double storage_error_t_s() const;
 
  private:
   void run();
   void take_mailbox();
-  void note_storage_error(const char* what);
+  void note_storage_error(const char* what, double t_s);
   void on_sample(const drivers::ImuReading& r, std::chrono::steady_clock::time_point now) noexcept;
 
   drivers::ImuSource& src_;
@@ -190,6 +192,11 @@ class ImuStream {
   int64_t newest_rx_ns_ = 0;  ///< wall arrival of the newest sample (acquisition thread)
   double table_last_t_ = -std::numeric_limits<double>::infinity();
   std::chrono::steady_clock::time_point last_flush_{};
+  /// Sensor time of the last flush.
+  double flushed_t_s_ = -std::numeric_limits<double>::infinity();
+  /// A write failed (a full disk): nothing more is written until the run
+  /// ends, so space freed for its outcome stays free.
+  bool storage_failed_ = false;
   LiveStep step_;
   bool aligned_ = false;
   Vec3 sum_dtheta_ = Vec3::Zero(), sum_dv_ = Vec3::Zero();
@@ -213,6 +220,7 @@ class ImuStream {
   std::array<std::atomic<double>, 3> y2_{kNaN, kNaN, kNaN};
   mutable std::mutex err_m_;
   std::string link_error_, storage_error_;
+  double storage_error_t_s_ = kNaN;
 };
 
 }  // namespace rig::daemon

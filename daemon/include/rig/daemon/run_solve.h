@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "rig/calib/run_format.h"
 
@@ -23,5 +24,11 @@ std::string report_figures(const Run& run, const std::filesystem::path& dir, con
 /// "solve_problems", nothing written but report.txt) | "failed" (with
 /// "solve_error"), "imu_samples", "solve_s".
 nlohmann::json solve_run_directory(const std::filesystem::path& dir, const std::string& id);
+
+/// The runs under `storage_dir` whose end-of-run solve was cut short (rigd
+/// was killed while solving: outcome.json still says "pending") get
+/// "solve": "failed" with a "solve_error" naming `rigcal solve` for the
+/// directory. Call at start-up, before a run starts; returns their ids.
+std::vector<std::string> settle_interrupted_solves(const std::filesystem::path& storage_dir);
 
 }  // namespace rig::daemon

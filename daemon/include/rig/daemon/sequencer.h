@@ -88,6 +88,14 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   void clear_latched_faults(const drivers::TurntableState& st);
   /// Adds `key` to outcome.json when the run's final one is already written.
   void amend_outcome(const std::string& key, const nlohmann::json& value);
+  /// Writes outcome.json; on a full disk frees the run's reserve and tries
+  /// again. Throws (InputError, filesystem_error) if it still cannot.
+  void write_outcome(const nlohmann::json& oc);
+  std::filesystem::path reserve_path() const { return dir_ / kReserveFile; }
+  /// Space kept in the run directory while it records, for the outcome on
+  /// a full disk (kReserveBytes; removed when the run ends).
+  static constexpr const char* kReserveFile = ".outcome-reserve";
+  static constexpr size_t kReserveBytes = 64 * 1024;
   void note_abort_stop(std::chrono::steady_clock::time_point asked,
                        std::chrono::steady_clock::time_point at, const std::string& err);
 
@@ -120,7 +128,8 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   std::thread solver_;
   nlohmann::json options_;
   nlohmann::json safety_;
-  nlohmann::json abort_stop_;      ///< the abort's stop: acknowledged or failed (outcome.json)
+  nlohmann::json abort_stop_;  ///< the abort's stop: acknowledged or failed (outcome.json)
+  nlohmann::json outcome_;     ///< outcome.json as end_run() wrote it (a full disk may not keep it)
   nlohmann::json cleared_faults_;  ///< latched faults the preflight cleared (null = none)
   bool clearing_faults_ = false;
   std::string cmd_error_;  ///< a command failed: the run aborts with it after the next polls
