@@ -194,6 +194,10 @@ void Sequencer::clear_latched_faults(const drivers::TurntableState& st) {
   });
 }
 
+bool Sequencer::clear_unconfirmed(const drivers::TurntableState& st) const {
+  return !cleared_faults_.is_null() && (clearing_faults_ || st.polls < cleared_at_polls_ + 2);
+}
+
 void Sequencer::command_done(uint64_t gen, const std::string& err) {
   if (gen != cmd_gen_ || phase_ >= Phase::solve) return;
   --pending_cmds_;
@@ -229,9 +233,7 @@ void Sequencer::check_safety(drivers::SafetyTrip trip) {
   if (!st.interlock_closed) return abort("interlock");
   if (!st.connected) return abort("turntable: link lost (" + st.last_error + ")");
   // Latched faults being cleared by the preflight: until a poll after the clear.
-  const bool clearing = phase_ == Phase::preflight && !cleared_faults_.is_null() &&
-                        (clearing_faults_ || st.polls < cleared_at_polls_ + 2);
-  if (clearing) return;
+  if (phase_ == Phase::preflight && clear_unconfirmed(st)) return;
   if (st.watchdog_lapsed) return abort("turntable: communication watchdog lapsed");
   for (Axis a : drivers::kAxes) {
     const auto& s = st[a];
@@ -288,7 +290,10 @@ void Sequencer::tick(drivers::SafetyTrip trip) {
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - preflight_wall0_)
               .count();
-      if (t - phase_start_t_ < cfg_.preflight_s || pending_cmds_ > 0) {
+      // Not before the polls after a clear of latched faults show it took:
+      // the state before it would abort the run the moment it moves.
+      if (t - phase_start_t_ < cfg_.preflight_s || pending_cmds_ > 0 ||
+          clear_unconfirmed(rig_.table.state())) {
         if (wall > 30.0 + cfg_.preflight_s) abort("preflight: IMU stream or turntable too slow");
         return;
       }

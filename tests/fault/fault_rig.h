@@ -181,7 +181,8 @@ struct FaultRig : RigFixture {
       EXPECT_TRUE(r.value("ok", false)) << r.dump();
       const json end = wait_end();
       next_ok = end.value("state", "") == "completed";
-      EXPECT_TRUE(next_ok) << end.dump() << rigd->output();
+      EXPECT_TRUE(next_ok) << end.dump() << "\nthe table: " << table_view().dump() << "\n"
+                           << rigd->output();
       run_id = faulted;
     }
     expect_clean_exits();

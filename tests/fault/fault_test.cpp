@@ -398,7 +398,13 @@ TEST(FaultMatrix, EstopWhileTheTableLinkReconnects) {
   std::this_thread::sleep_for(500ms);
   rig.table_link->restore();
   ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
-  const json view = rig.table_view_after(before.value("t_s", 0.0) + 1.0);
+  // `ready` comes with the link; the stop owed goes out right after it.
+  json view = rig.table_view();
+  for (int i = 0; i < 500 && view.value("stops_commanded", 0) <= before.value("stops_commanded", 0);
+       ++i) {
+    std::this_thread::sleep_for(10ms);
+    view = rig.table_view();
+  }
   EXPECT_GT(view.value("stops_commanded", 0), before.value("stops_commanded", 0))
       << "the e-stop's stop never reached the table: " << view.dump();
   EXPECT_TRUE(axes_at_rest(view)) << view.dump();

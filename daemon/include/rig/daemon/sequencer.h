@@ -86,6 +86,9 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   /// Preflight: clears the latched faults rigd may clear (a lapsed watchdog,
   /// a drive back after a lost link), never an e-stop or an open interlock.
   void clear_latched_faults(const drivers::TurntableState& st);
+  /// The preflight's clear of latched faults is not yet confirmed by two
+  /// polls after it (false when there was none).
+  bool clear_unconfirmed(const drivers::TurntableState& st) const;
   /// Adds `key` to outcome.json when the run's final one is already written.
   void amend_outcome(const std::string& key, const nlohmann::json& value);
   /// Writes outcome.json; on a full disk frees the run's reserve and tries
