@@ -18,6 +18,7 @@
 #include "rig/daemon/journal_log.h"
 #include "rig/daemon/log_limit.h"
 #include "rig/daemon/plan_store.h"
+#include "rig/daemon/run_solve.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/sd_notify.h"
 #include "rig/daemon/sequencer.h"
@@ -659,6 +660,8 @@ Daemon::~Daemon() {
 int Daemon::run() {
   Impl& d = *impl_;
   d.store.ensure();
+  for (const auto& id : settle_interrupted_solves(d.cfg.storage_dir))
+    spdlog::warn("run {}: its end-of-run solve was cut short (rigd stopped); marked failed", id);
   if (const auto runs = d.store.list(""); !runs.empty()) d.stored_last = runs.front();
   d.open_listeners();
   d.start_connector();

@@ -117,6 +117,13 @@ void Sequencer::start(const json& options) {
                {"rig", {{"turntable", cfg_.turntable}, {"imu", cfg_.imu}, {"gpio", cfg_.gpio}}},
                {"options", options}};
   write_json_atomic(dir_ / "rigd-run.json", meta);
+  {
+    // Kept for outcome.json: a full disk must not leave the run without one.
+    std::ofstream r(reserve_path(), std::ios::binary);
+    r << std::string(kReserveBytes, '\n');
+    if (!r.flush())
+      throw InputError(reserve_path().string() + ": cannot write (is the disk full?)");
+  }
   rig_.stream.begin_recording(std::move(writer), &rig_.table);
 
   const auto st = rig_.table.state();
@@ -186,6 +193,10 @@ void Sequencer::clear_latched_faults(const drivers::TurntableState& st) {
   });
 }
 
+bool Sequencer::clear_unconfirmed(const drivers::TurntableState& st) const {
+  return !cleared_faults_.is_null() && (clearing_faults_ || st.polls < cleared_at_polls_ + 2);
+}
+
 void Sequencer::command_done(uint64_t gen, const std::string& err) {
   if (gen != cmd_gen_ || phase_ >= Phase::solve) return;
   --pending_cmds_;
@@ -221,9 +232,7 @@ void Sequencer::check_safety(drivers::SafetyTrip trip) {
   if (!st.interlock_closed) return abort("interlock");
   if (!st.connected) return abort("turntable: link lost (" + st.last_error + ")");
   // Latched faults being cleared by the preflight: until a poll after the clear.
-  const bool clearing = phase_ == Phase::preflight && !cleared_faults_.is_null() &&
-                        (clearing_faults_ || st.polls < cleared_at_polls_ + 2);
-  if (clearing) return;
+  if (phase_ == Phase::preflight && clear_unconfirmed(st)) return;
   if (st.watchdog_lapsed) return abort("turntable: communication watchdog lapsed");
   for (Axis a : drivers::kAxes) {
     const auto& s = st[a];
@@ -280,7 +289,10 @@ void Sequencer::tick(drivers::SafetyTrip trip) {
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - preflight_wall0_)
               .count();
-      if (t - phase_start_t_ < cfg_.preflight_s || pending_cmds_ > 0) {
+      // Not before the polls after a clear of latched faults show it took:
+      // the state before it would abort the run the moment it moves.
+      if (t - phase_start_t_ < cfg_.preflight_s || pending_cmds_ > 0 ||
+          clear_unconfirmed(rig_.table.state())) {
         if (wall > 30.0 + cfg_.preflight_s) abort("preflight: IMU stream or turntable too slow");
         return;
       }
@@ -429,9 +441,20 @@ void Sequencer::amend_outcome(const std::string& key, const json& value) {
     json oc = read_json_file(dir_ / "outcome.json");
     if (!oc.is_object()) oc = json::object();
     oc[key] = value;
-    write_json_atomic(dir_ / "outcome.json", oc);
+    write_outcome(oc);
   } catch (const std::exception& e) {
     spdlog::error("run {}: recording {}: {}", id_, key, e.what());
+  }
+}
+
+void Sequencer::write_outcome(const json& oc) {
+  try {
+    write_json_atomic(dir_ / "outcome.json", oc);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    if (!fs::remove(reserve_path(), ec)) throw;
+    spdlog::warn("run {}: {}; writing it in the space kept for it", id_, e.what());
+    write_json_atomic(dir_ / "outcome.json", oc);
   }
 }
 
@@ -458,13 +481,17 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
   json oc = {{"state", state},
              {"reason", reason},
              {"ended", utc_now_iso()},
+             {"ended_t_s", std::isnan(sensor_now()) ? json(nullptr) : json(sensor_now())},
              {"steps_done", k_},
              {"steps_total", steps_.size()},
              {"phase_at_end", std::string(phase_name(at))},
              {"solve", "pending"}};
   if (!cleared_faults_.is_null()) oc["preflight_cleared_faults"] = cleared_faults_;
+  if (const double t = rig_.stream.storage_error_t_s(); std::isfinite(t))
+    oc["storage_error_t_s"] = t;
+  outcome_ = oc;
   try {
-    write_json_atomic(dir_ / "outcome.json", oc);
+    write_outcome(oc);
   } catch (const std::exception& e) {
     spdlog::error("run {}: {}", id_, e.what());
   }
@@ -480,10 +507,16 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
 }
 
 void Sequencer::solve_worker() {
-  const json result = solve_run_directory(dir_, id_, steps_total());
+  // Nothing can be written to a full disk: no solve, and its reason.
+  const json result =
+      reason_.starts_with("storage: ")
+          ? json{{"solve", "failed"},
+                 {"solve_error", "not solved: the recording stopped (" + reason_ +
+                                     "); free space and run `rigcal solve " + dir_.string() + "`"}}
+          : solve_run_directory(dir_, id_, steps_total());
   boost::asio::post(io_, [self = shared_from_this(), result] {
     json oc = read_json_file(self->dir_ / "outcome.json");
-    if (!oc.is_object()) oc = json::object();
+    if (!oc.is_object()) oc = self->outcome_;
     oc.update(result);
     oc["peak_rss_kb"] = self->peak_rss_kb_;
     if (!self->safety_.is_null()) oc["safety"] = self->safety_;
@@ -496,7 +529,7 @@ void Sequencer::solve_worker() {
                     {"latency_p99_us", h.latency_p99_us},
                     {"latency_max_us", h.latency_max_us}};
     try {
-      write_json_atomic(self->dir_ / "outcome.json", oc);
+      self->write_outcome(oc);
       std::ofstream s(self->dir_ / "summary.txt");
       s << "run " << self->id_ << ": " << self->state_
         << (self->reason_.empty() ? "" : " (" + self->reason_ + ")") << "\n"
@@ -509,6 +542,8 @@ void Sequencer::solve_worker() {
     } catch (const std::exception& e) {
       spdlog::error("run {}: {}", self->id_, e.what());
     }
+    std::error_code ec;
+    fs::remove(self->reserve_path(), ec);
     if (oc.value("solve", "") == "done")
       spdlog::info("run {}: calibration written to {}", self->id_,
                    (self->dir_ / "calibration.json").string());

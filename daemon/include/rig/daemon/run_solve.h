@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "rig/proto/run_format.h"
 
@@ -26,5 +27,11 @@ std::string report_figures(const Run& run, const std::filesystem::path& dir, con
 /// unobservable are put down to the abort, not to the plan.
 nlohmann::json solve_run_directory(const std::filesystem::path& dir, const std::string& id,
                                    int steps_planned = 0);
+
+/// The runs under `storage_dir` whose end-of-run solve was cut short (rigd
+/// was killed while solving: outcome.json still says "pending") get
+/// "solve": "failed" with a "solve_error" naming `rigcal solve` for the
+/// directory. Call at start-up, before a run starts; returns their ids.
+std::vector<std::string> settle_interrupted_solves(const std::filesystem::path& storage_dir);
 
 }  // namespace rig::daemon
