@@ -5,8 +5,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "rig/calib/run_format.h"  // rig::InputError
-#include "rig/calib/units.h"
+#include "rig/base/input_error.h"
+#include "rig/base/units.h"
 
 namespace rig::sim::serve {
 
