@@ -99,12 +99,11 @@ TurntableSpec parse_turntable_spec(std::string_view s) {
 
 ScpiSpec parse_scpi_spec(std::string_view s) {
   constexpr std::string_view what = "turntable transport";
-  const auto f = split(s, ':');
-  if (f[0] == "scpi-tcp") {
-    if (f.size() != 3) fail(what, s, "wrong number of fields", kScpiTcpForm);
-    need_host(what, s, f[1], kScpiTcpForm);
-    return ScpiTcpSpec{std::string(f[1]), parse_port(what, s, f[2], kScpiTcpForm)};
+  if (s == "scpi-tcp" || s.starts_with("scpi-tcp:")) {
+    const HostPort hp = host_port(what, s, s.substr(std::min<size_t>(9, s.size())), kScpiTcpForm);
+    return ScpiTcpSpec{hp.host, hp.port};
   }
+  const auto f = split(s, ':');
   if (f[0] == "scpi-serial") {
     if (f.size() != 3) fail(what, s, "wrong number of fields", kScpiSerialForm);
     if (f[1].empty()) fail(what, s, "the device is empty", kScpiSerialForm);
@@ -233,7 +232,7 @@ std::string to_string(const TurntableSpec& s) {
 
 std::string to_string(const ScpiSpec& s) {
   if (auto* t = std::get_if<ScpiTcpSpec>(&s))
-    return "scpi-tcp:" + t->host + ":" + std::to_string(t->port);
+    return "scpi-tcp:" + rig::to_string(HostPort{t->host, t->port});
   const auto& r = std::get<ScpiSerialSpec>(s);
   return "scpi-serial:" + r.device + ":" + std::to_string(r.baud);
 }
