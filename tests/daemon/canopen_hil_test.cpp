@@ -4,7 +4,7 @@
 #include <cmath>
 #include <regex>
 
-#include "canopen_rig.h"
+#include "hil_util.h"
 #include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {

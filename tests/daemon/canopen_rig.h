@@ -3,10 +3,7 @@
 // bus with the IMU, and rigd configured for it. Loopback only.
 #pragma once
 
-#include <sstream>
-
 #include "daemon_test_util.h"
-#include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {
 
@@ -47,72 +44,6 @@ inline std::string newest_run_id(const fs::path& runs) {
   for (const auto& e : fs::directory_iterator(runs))
     if (e.is_directory() && e.path().filename().string() > best) best = e.path().filename();
   return best;
-}
-
-/// The run's outcome.json once the end-of-run solve has landed in it.
-inline json wait_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
-}
-
-/// Expects every calibrated term within `max_z` sigma of the truth; returns
-/// the worst |z| and, in `terms`, each term's z ("dKax 0.63 ...").
-inline double expect_terms_within_sigma(const Calibration& cal, const Calibration& truth,
-                                        double max_z, std::string* terms = nullptr) {
-  double worst_z = 0;
-  std::ostringstream o;
-  o.precision(2);
-  for (int i = 0; i < kNumParams; ++i) {
-    const double z = (cal.parameters.k[i] - truth.parameters.k[i]) / cal.sigma[i];
-    worst_z = std::max(worst_z, std::abs(z));
-    o << (i ? " " : "") << kParamNames[i] << ' ' << std::fixed << z;
-    EXPECT_LT(std::abs(z), max_z) << kParamNames[i] << " est " << cal.parameters.k[i] << " truth "
-                                  << truth.parameters.k[i] << " sigma " << cal.sigma[i];
-  }
-  if (terms) *terms = o.str();
-  return worst_z;
-}
-
-struct FullPlanResult {
-  double wall_s = 0;   ///< from `rigctl start` to the end of `rigctl watch`
-  double worst_z = 0;  ///< worst |estimate - truth| / sigma over the terms
-  std::string terms;   ///< each term's z
-};
-/// With rig and rigd ready: runs the 16-step plan (`rigctl start`, `rigctl
-/// watch`) and expects it completed without gaps, 16 steps recorded and
-/// every term of the calibration within 4.5 sigma of the emulator's truth.
-inline FullPlanResult run_full_plan_within_sigma(RigFixture& rig, std::chrono::seconds limit) {
-  FullPlanResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto [rc, out] = rig.rigctl({"start"});
-  EXPECT_EQ(rc, 0) << out;
-  if (rc != 0) return r;
-  std::tie(rc, out) = rig.rigctl({"watch"}, limit);
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_EQ(rc, 0) << out << rig.rigd->output();
-  if (rc != 0) return r;
-  EXPECT_NE(out.find("step 16/16"), std::string::npos) << out;
-  EXPECT_NE(out.find("completed"), std::string::npos) << out;
-  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
-  const rig::Run rec = read_run(dir);
-  EXPECT_EQ(rec.steps.size(), 16u);
-  EXPECT_GT(rec.table.size(), 100u);
-  const Calibration cal = read_calibration(dir / "calibration.json");
-  const Calibration truth = read_calibration(rig.dir / "truth.json");
-  EXPECT_TRUE(cal.has_sigma);
-  if (!cal.has_sigma) return r;
-  r.worst_z = expect_terms_within_sigma(cal, truth, 4.5, &r.terms);
-  const json oc = json::parse(slurp(dir / "outcome.json"));
-  EXPECT_EQ(oc["state"], "completed");
-  EXPECT_EQ(oc["stream"]["gaps"], 0);
-  return r;
 }
 
 }  // namespace rig::daemon::test

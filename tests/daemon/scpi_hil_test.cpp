@@ -5,7 +5,7 @@
 #include <cmath>
 #include <regex>
 
-#include "canopen_rig.h"  // run_full_plan_within_sigma, wait_outcome
+#include "hil_util.h"
 #include "rig/calib/run_format.h"
 
 namespace rig::daemon::test {
