@@ -5,8 +5,8 @@
 #include <cmath>
 #include <regex>
 
-#include "canopen_rig.h"  // run_full_plan_within_sigma, wait_outcome
-#include "rig/base/input_error.h"
+#include "hil_util.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
 namespace {
