@@ -10,16 +10,6 @@
 namespace rig::daemon::test {
 namespace {
 
-json wait_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
-}
-
 // GIVEN the emulated rig with the paper's Table 2 errors, its turntable on CANopen
 // WHEN rigctl starts the 16-step plan and watches it
 // THEN the watch exits 0, the IMU stream sharing the bus has no gaps, and
@@ -106,7 +96,7 @@ TEST(CanopenHil, DriveHeartbeatLostAbortsTheRunAndStopsTheOtherAxes) {
   EXPECT_NE(rig.rigd->output().find("quick stop on the other axes"), std::string::npos)
       << rig.rigd->output();
   const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  const json oc = wait_outcome(dir);
+  const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted");
   EXPECT_NE(oc["reason"].get<std::string>().find("turntable fault: inner axis: heartbeat lost"),
             std::string::npos)
@@ -143,7 +133,7 @@ TEST(CanopenHil, EmcyIsLoggedWithItsMeaningAndAbortsTheRun) {
                      "(drive), error register 0x09"),
             std::string::npos)
       << log;
-  const json oc = wait_outcome(rig.runs() / newest_run_id(rig.runs()));
+  const json oc = final_outcome(rig.runs() / newest_run_id(rig.runs()));
   EXPECT_NE(oc["reason"].get<std::string>().find(
                 "turntable fault: middle axis: EMCY 0x4310 excess temperature (drive)"),
             std::string::npos)

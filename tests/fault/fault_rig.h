@@ -93,6 +93,12 @@ struct FaultRig : RigFixture {
   }
   void start_serving() { start_emulator({"--status-out", table_status().string()}); }
 
+  /// The emulator (table, IMU, GPIO) freezes for `d` (SIGSTOP, SIGCONT).
+  void stall_emulator(std::chrono::milliseconds d) {
+    emulator->signal(SIGSTOP);
+    std::this_thread::sleep_for(d);
+    emulator->signal(SIGCONT);
+  }
   /// The emulator's newest view of the table (null if none yet).
   json table_view() const {
     for (int i = 0; i < 100; ++i) {

@@ -83,6 +83,23 @@ double lost_at_end(const ImuRecord& imu, const json& oc, double fault_t_s) {
   return lost;
 }
 
+/// Starts the short plan and waits for its first rotation; `fault_t_s`: the
+/// sensor time rigd reports then, just before the fault.
+void run_into_rotation(FaultRig& rig, double& fault_t_s) {
+  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
+  const json st = rig.wait_phase("rotate");
+  ASSERT_FALSE(st.is_null()) << rig.rigd->output();
+  fault_t_s = sensor_t(st);
+}
+
+/// The emulator stopped answering (frozen or gone): the reason names the
+/// link rigd noticed first.
+void expect_a_lost_link(const json& oc) {
+  const std::string reason = oc.value("reason", "");
+  EXPECT_TRUE(contains(reason, "imu dropout") || contains(reason, "turntable: link lost"))
+      << oc.dump(2);
+}
+
 // ---- the table stalls (SIGSTOP, SIGCONT of the emulator) ----------------------
 
 // GIVEN a run in a rotation
@@ -92,11 +109,9 @@ double lost_at_end(const ImuRecord& imu, const json& oc, double fault_t_s) {
 TEST(FaultMatrix, TableStall0_3sIsRiddenOut) {
   FaultRig rig("stall-short");
   ASSERT_NO_FATAL_FAILURE(rig.up());
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  ASSERT_FALSE(rig.wait_phase("rotate").is_null()) << rig.rigd->output();
-  rig.emulator->signal(SIGSTOP);
-  std::this_thread::sleep_for(300ms);
-  rig.emulator->signal(SIGCONT);
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
+  rig.stall_emulator(300ms);
   const json end = rig.wait_end();
   const json oc = rig.outcome();
   EXPECT_EQ(oc.value("state", ""), "completed") << oc.dump(2) << rig.rigd->output();
@@ -109,24 +124,18 @@ TEST(FaultMatrix, TableStall0_3sIsRiddenOut) {
 // GIVEN a run in a rotation
 // WHEN the emulator stalls for 3 s
 // THEN the run aborts naming the silent link, the stop is recorded as sent
-//      or failed as it was, the table is at rest once it runs again (its
-//      watchdog lapsed), the data up to the stall is kept
+//      or failed as it was, the table is at rest once it runs again (the
+//      stop rigd owes it, or its watchdog), the data up to the stall is kept
 TEST(FaultMatrix, TableStall3sAbortsAndRecovers) {
   FaultRig rig("stall-long");
   ASSERT_NO_FATAL_FAILURE(rig.up());
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  const json st = rig.wait_phase("rotate");
-  ASSERT_FALSE(st.is_null()) << rig.rigd->output();
-  const double fault_t = sensor_t(st);
-  rig.emulator->signal(SIGSTOP);
-  std::this_thread::sleep_for(3s);
-  rig.emulator->signal(SIGCONT);
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
+  rig.stall_emulator(3s);
   ASSERT_FALSE(rig.wait_end().is_null());
   const json oc = rig.outcome();
   EXPECT_EQ(oc.value("state", ""), "aborted") << oc.dump(2);
-  const std::string reason = oc.value("reason", "");
-  EXPECT_TRUE(contains(reason, "imu dropout") || contains(reason, "turntable: link lost"))
-      << reason;
+  expect_a_lost_link(oc);
   expect_stopped_after_abort(rig, oc, fault_t);
   const double lost = lost_at_end(rig.imu(), oc, fault_t);
   rig.expect_recovery("table stall 3 s", outcome_text(oc), lost);
@@ -141,10 +150,8 @@ TEST(FaultMatrix, TableStall3sAbortsAndRecovers) {
 TEST(FaultMatrix, TableGoneAndBack) {
   FaultRig rig("table-gone");
   ASSERT_NO_FATAL_FAILURE(rig.up());
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  const json st = rig.wait_phase("rotate");
-  ASSERT_FALSE(st.is_null()) << rig.rigd->output();
-  const double fault_t = sensor_t(st);
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
   rig.emulator->signal(SIGKILL);
   ASSERT_TRUE(rig.emulator->wait(5s).has_value());
   ASSERT_FALSE(rig.wait_end().is_null());
@@ -154,9 +161,7 @@ TEST(FaultMatrix, TableGoneAndBack) {
   rig.start_serving();
   const json oc = rig.outcome();
   EXPECT_EQ(oc.value("state", ""), "aborted") << oc.dump(2);
-  const std::string reason = oc.value("reason", "");
-  EXPECT_TRUE(contains(reason, "imu dropout") || contains(reason, "turntable: link lost"))
-      << reason;
+  expect_a_lost_link(oc);
   ASSERT_TRUE(oc.contains("abort_stop")) << oc.dump(2);
   EXPECT_FALSE(oc["abort_stop"].value("stop_acked", true)) << oc.dump(2);  // nobody to ack it
   ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
@@ -175,10 +180,8 @@ TEST(FaultMatrix, ImuGoneAndBack) {
   FaultRig rig("imu-gone");
   rig.proxy_imu = true;
   ASSERT_NO_FATAL_FAILURE(rig.up());
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  const json st = rig.wait_phase("rotate");
-  ASSERT_FALSE(st.is_null()) << rig.rigd->output();
-  const double fault_t = sensor_t(st);
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
   rig.imu_link->cut();
   ASSERT_FALSE(rig.wait_end().is_null());
   const json oc = rig.outcome();
@@ -199,8 +202,8 @@ TEST(FaultMatrix, ImuGoneAndBack) {
 /// link's driver drops it, the run completes with nothing missing.
 void garbage_cell(FaultRig& rig, LinkProxy& link, const std::string& garbage,
                   const std::string& cell) {
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  ASSERT_FALSE(rig.wait_phase("rotate").is_null()) << rig.rigd->output();
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
   link.inject(garbage);
   const json end = rig.wait_end();
   EXPECT_TRUE(link.injected());
@@ -385,10 +388,8 @@ TEST(FaultMatrix, EstopWhileTheTableLinkReconnects) {
   rig.gpio_port = free_port();
   rig.proxy_table = true;
   ASSERT_NO_FATAL_FAILURE(rig.up());
-  ASSERT_TRUE(rig.start_short(10, 10).value("ok", false));
-  const json st = rig.wait_phase("rotate");
-  ASSERT_FALSE(st.is_null()) << rig.rigd->output();
-  const double fault_t = sensor_t(st);
+  double fault_t = NAN;
+  ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
   rig.table_link->cut();
   ASSERT_FALSE(rig.wait_end().is_null());
   ASSERT_TRUE(wait_ready_is(rig, false, 10s));
