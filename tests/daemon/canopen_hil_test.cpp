@@ -70,7 +70,7 @@ TEST(CanopenHil, DriveHeartbeatLostAbortsTheRunAndStopsTheOtherAxes) {
   EXPECT_NE(rig.rigd->output().find("quick stop on the other axes"), std::string::npos)
       << rig.rigd->output();
   const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  const json oc = wait_outcome(dir);
+  const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted");
   EXPECT_NE(oc["reason"].get<std::string>().find("turntable fault: inner axis: heartbeat lost"),
             std::string::npos)
@@ -107,7 +107,7 @@ TEST(CanopenHil, EmcyIsLoggedWithItsMeaningAndAbortsTheRun) {
                      "(drive), error register 0x09"),
             std::string::npos)
       << log;
-  const json oc = wait_outcome(rig.runs() / newest_run_id(rig.runs()));
+  const json oc = final_outcome(rig.runs() / newest_run_id(rig.runs()));
   EXPECT_NE(oc["reason"].get<std::string>().find(
                 "turntable fault: middle axis: EMCY 0x4310 excess temperature (drive)"),
             std::string::npos)
