@@ -1,7 +1,8 @@
 // A check, not a unit test (ctest label slow, Release tree only): rigd idle
 // with the rig connected — the emulator at time scale 1, a 200 Hz IMU, the
 // shipped example's poll period — uses under 2 % of one core averaged over
-// 60 s (issue 18, finding 5: 37 % before). Prints the measured share.
+// 60 s (issue 18, finding 5; before: 2.4 % at time scale 1, 45 % at 200).
+// Prints the measured share.
 #include <unistd.h>
 
 #include <algorithm>
