@@ -4,7 +4,6 @@
 #pragma once
 
 #include "daemon_test_util.h"
-#include "rig/base/input_error.h"
 
 namespace rig::daemon::test {
 
