@@ -8,7 +8,8 @@
 //       ID hex (3 digits standard, 8 extended), DATA bytes as hex pairs, no spaces
 //   client -> server to transmit:  < send ID LEN B0 B1 ... >   (all hex)
 //
-// Messages are '<' ... '>' tokens; whitespace between them is ignored.
+// Messages are '<' ... '>' tokens; the server sends them back to back
+// ("...>< frame ..."), and the receiver ignores anything between them.
 // Parsing and formatting allocate nothing.
 #pragma once
 
@@ -114,8 +115,9 @@ inline bool parse_send(std::string_view body, CanFrame& f) {
   return token(body).empty();
 }
 
-/// Writes "< frame ... > " (a trailing space keeps naive clients in step);
-/// returns its length. `buf` must hold kMaxMessage bytes.
+/// Writes "< frame ID SECS.USECS DATA >" with nothing after the '>', as the
+/// real socketcand does (python-can warns "Bad data" for anything between
+/// messages); returns its length. `buf` must hold kMaxMessage bytes.
 inline size_t format_frame(char* buf, const CanFrame& f, uint64_t t_us) {
   static constexpr char kHex[] = "0123456789ABCDEF";
   int n = std::snprintf(buf, kMaxMessage,
@@ -129,7 +131,6 @@ inline size_t format_frame(char* buf, const CanFrame& f, uint64_t t_us) {
   }
   buf[k++] = ' ';
   buf[k++] = '>';
-  buf[k++] = ' ';
   return k;
 }
 
