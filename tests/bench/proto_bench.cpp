@@ -1,10 +1,13 @@
 // IMU CAN decode speed: frames/s through the full StreamDecoder (assembly,
-// CRC, counter bookkeeping, SI conversion). Issue 6 asks >= 1 M frames/s.
+// CRC, counter bookkeeping, SI conversion). Issue 6 asks >= 1 M frames/s;
+// the DBC path (DbcStreamDecoder, proto/imu.dbc + proto/imu-map.toml, the
+// same frames) >= 5 M frames/s (issue 16).
 #include <benchmark/benchmark.h>
 
 #include <vector>
 
 #include "rig/proto/imu_can.h"
+#include "rig/proto/imu_dbc.h"
 #include "rig/proto/word_codec.h"
 
 using namespace rig::proto;
@@ -41,6 +44,24 @@ static void BM_ImuStreamDecode(benchmark::State& state) {
       static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ImuStreamDecode);
+
+static void BM_ImuDbcStreamDecode(benchmark::State& state) {
+  const auto frames = make_stream(8192);
+  const auto db = dbc::read_dbc(RIG_SOURCE_DIR "/proto/imu.dbc");
+  imu::DbcStreamDecoder dec(imu::load_imu_map(RIG_SOURCE_DIR "/proto/imu-map.toml", db));
+  imu::Reading r;
+  double sink = 0;
+  for (auto _ : state) {
+    for (const auto& f : frames)
+      if (dec.push(f, r) == imu::FrameEvent::sample) sink += r.dtheta_rad[0];
+    benchmark::DoNotOptimize(sink);
+  }
+  if (dec.counters().samples == 0) state.SkipWithError("no sample decoded");
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
+  state.counters["frames_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ImuDbcStreamDecode);
 
 static void BM_ImuEncodeSample(benchmark::State& state) {
   imu::WireSample s;

@@ -10,6 +10,10 @@ add_test(NAME drivers_python_socketcand_dbc
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_socketcand_dbc.py
                  $<TARGET_FILE:rigsim> ${CMAKE_SOURCE_DIR}/proto/imu.dbc)
 set_tests_properties(drivers_python_socketcand_dbc PROPERTIES TIMEOUT 60)
+add_test(NAME drivers_python_socketcand_no_warning
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_socketcand_warnings.py
+                 $<TARGET_FILE:rigsim> 10)
+set_tests_properties(drivers_python_socketcand_no_warning PROPERTIES TIMEOUT 60)
 add_test(NAME drivers_mbpoll_register_map
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mbpoll_register_map.sh $<TARGET_FILE:rigsim>)
 set_tests_properties(drivers_mbpoll_register_map PROPERTIES TIMEOUT 60)

@@ -185,7 +185,7 @@ TEST(ImuDbc, RateIntegrationTrapezoidErrorOnARamp) {
   // A rate ramp w(t) = a t sampled at its instants: the trapezoid rule
   // integrates it exactly; the rectangle rule is off by a t_s^2 / 2 per
   // sample. (For a sine of frequency f the trapezoid's relative error is
-  // (2 pi f T)^2 / 12: 2e-4 at 10 Hz and 200 Hz; the turntable's dwells
+  // (2 pi f T)^2 / 12: 8e-3 at 10 Hz sampled at 200 Hz, 8e-5 at 1 Hz; the turntable's dwells
   // are constant rates, where both rules are exact.)
   const auto db = dbc::read_dbc(kData + "acme-motorola.dbc");
   std::string map_text;

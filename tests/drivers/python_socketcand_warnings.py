@@ -1,0 +1,55 @@
+#!/usr/bin/python3
+"""Independent client: python3-can's socketcand interface reads `rigsim
+serve` (200 Hz IMU, real time) for SECONDS and must log no warning. The real
+socketcand writes "< frame ... >" messages back to back; python-can 4.1
+logs "Bad data: No opening < found" for anything after the last '>' of a
+read (rigsim serve used to add a space after each message).
+Usage: python_socketcand_warnings.py RIGSIM [SECONDS]"""
+import logging, os, subprocess, sys, time
+import can
+
+rigsim = sys.argv[1]
+seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 5.0
+port = 20000 + (os.getpid() * 17 + 7) % 30000
+
+
+class Count(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.records = []
+
+    def emit(self, record):
+        self.records.append(record.getMessage())
+
+
+count = Count()
+logging.getLogger("can").addHandler(count)
+
+srv = subprocess.Popen([rigsim, "serve", "--modbus", f"modbus-tcp:127.0.0.1:{port+1}",
+                        "--imu", f"socketcand:127.0.0.1:{port}:can0", "--imu-rate", "200",
+                        "--duration", str(seconds + 20)])
+try:
+    bus = None
+    for _ in range(100):
+        try:
+            bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
+            break
+        except Exception:
+            time.sleep(0.05)
+    assert bus is not None, "could not connect to the emulator's socketcand server"
+    count.records.clear()  # connection attempts before the server listened
+    frames = 0
+    end = time.time() + seconds
+    while time.time() < end:
+        if bus.recv(0.5) is not None:
+            frames += 1
+    bus.shutdown()
+    # 200 samples/s x 4 frames (+ health): at least half of them in the time
+    assert frames >= 400 * seconds, f"only {frames} frames in {seconds} s"
+    if count.records:
+        print(f"{len(count.records)} warnings from python-can, first: {count.records[0]!r}")
+        sys.exit(1)
+    print(f"python-can socketcand: {frames} frames in {seconds:g} s, no warning")
+finally:
+    srv.terminate()
+    srv.wait(timeout=10)
