@@ -44,6 +44,7 @@ run_one() {
   case $n in
     control) opts+=(-max_len=20000) ;;  # past the 16384-byte request line cap
     run) opts+=(-max_len=8192) ;;
+    dbc) opts+=(-max_len=16384) ;;  # whole DBC files and frames after them
   esac
   local rc=0
   TMPDIR="$dir/tmp" ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 \
