@@ -29,26 +29,10 @@ static std::vector<CanFrame> make_stream(int samples) {
   return v;
 }
 
-static void BM_ImuStreamDecode(benchmark::State& state) {
+/// Frames/s of `dec` over the emulator's stream (any decoder with push(frame, reading)).
+template <class Decoder>
+static void decode_frames(benchmark::State& state, Decoder& dec) {
   const auto frames = make_stream(8192);
-  imu::StreamDecoder dec;
-  imu::Reading r;
-  double sink = 0;
-  for (auto _ : state) {
-    for (const auto& f : frames)
-      if (dec.push(f, r) == imu::FrameEvent::sample) sink += r.dtheta_rad[0];
-    benchmark::DoNotOptimize(sink);
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
-  state.counters["frames_per_s"] = benchmark::Counter(
-      static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
-}
-BENCHMARK(BM_ImuStreamDecode);
-
-static void BM_ImuDbcStreamDecode(benchmark::State& state) {
-  const auto frames = make_stream(8192);
-  const auto db = dbc::read_dbc(RIG_SOURCE_DIR "/proto/imu.dbc");
-  imu::DbcStreamDecoder dec(imu::load_imu_map(RIG_SOURCE_DIR "/proto/imu-map.toml", db));
   imu::Reading r;
   double sink = 0;
   for (auto _ : state) {
@@ -60,6 +44,18 @@ static void BM_ImuDbcStreamDecode(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
   state.counters["frames_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
+}
+
+static void BM_ImuStreamDecode(benchmark::State& state) {
+  imu::StreamDecoder dec;
+  decode_frames(state, dec);
+}
+BENCHMARK(BM_ImuStreamDecode);
+
+static void BM_ImuDbcStreamDecode(benchmark::State& state) {
+  const auto db = dbc::read_dbc(RIG_SOURCE_DIR "/proto/imu.dbc");
+  imu::DbcStreamDecoder dec(imu::load_imu_map(RIG_SOURCE_DIR "/proto/imu-map.toml", db));
+  decode_frames(state, dec);
 }
 BENCHMARK(BM_ImuDbcStreamDecode);
 

@@ -4,8 +4,8 @@ emulator's IMU frames; they are decoded from the signal definitions in
 proto/imu.dbc (parsed here by hand: Debian has no cantools), and checked
 for a consistent counter, clock, CRC and a gravity-sized dv_z.
 Usage: python_socketcand_dbc.py RIGSIM DBC"""
-import os, re, subprocess, sys, time
-import can
+import os, re, sys, time
+import rigsim_socketcand
 
 rigsim, dbc_path = sys.argv[1], sys.argv[2]
 port = 20000 + (os.getpid() * 13) % 30000
@@ -41,18 +41,9 @@ def crc8(b):
             c = ((c << 1) ^ 0x07) & 0xFF if c & 0x80 else (c << 1) & 0xFF
     return c
 
-srv = subprocess.Popen([rigsim, "serve", "--modbus", f"modbus-tcp:127.0.0.1:{port+1}",
-                        "--imu", f"socketcand:127.0.0.1:{port}:can0", "--imu-rate", "200",
-                        "--time-scale", "10", "--duration", "30"])
+srv = rigsim_socketcand.serve(rigsim, port, 200, 10, 30)
 try:
-    bus = None
-    for _ in range(100):
-        try:
-            bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
-            break
-        except Exception:
-            time.sleep(0.05)
-    assert bus is not None, "could not connect to the emulator's socketcand server"
+    bus = rigsim_socketcand.connect(port)
     samples, health, part, last = [], 0, [], None
     end = time.time() + 15
     while len(samples) < 400 and time.time() < end:

@@ -5,8 +5,8 @@ socketcand writes "< frame ... >" messages back to back; python-can 4.1
 logs "Bad data: No opening < found" for anything after the last '>' of a
 read (rigsim serve used to add a space after each message).
 Usage: python_socketcand_warnings.py RIGSIM [SECONDS]"""
-import logging, os, subprocess, sys, time
-import can
+import logging, os, sys, time
+import rigsim_socketcand
 
 rigsim = sys.argv[1]
 seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 5.0
@@ -25,18 +25,9 @@ class Count(logging.Handler):
 count = Count()
 logging.getLogger("can").addHandler(count)
 
-srv = subprocess.Popen([rigsim, "serve", "--modbus", f"modbus-tcp:127.0.0.1:{port+1}",
-                        "--imu", f"socketcand:127.0.0.1:{port}:can0", "--imu-rate", "200",
-                        "--duration", str(seconds + 20)])
+srv = rigsim_socketcand.serve(rigsim, port, 200, 1, seconds + 20)
 try:
-    bus = None
-    for _ in range(100):
-        try:
-            bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
-            break
-        except Exception:
-            time.sleep(0.05)
-    assert bus is not None, "could not connect to the emulator's socketcand server"
+    bus = rigsim_socketcand.connect(port)
     count.records.clear()  # connection attempts before the server listened
     frames = 0
     end = time.time() + seconds
