@@ -33,7 +33,7 @@ std::vector<Token> lex(std::string_view s, const std::string& file) {
   std::vector<Token> out;
   int line = 1;
   bool at_line_start = true;
-  size_t i = 0;
+  size_t i = s.starts_with("\xEF\xBB\xBF") ? 3 : 0;  // a UTF-8 byte order mark (Windows editors)
   auto fail = [&](int ln, const std::string& what) -> void {
     throw InputError(file + ":" + std::to_string(ln) + ": " + what);
   };

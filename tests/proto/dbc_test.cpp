@@ -195,6 +195,12 @@ TEST(Dbc, SignedFloatAndDoubleValues) {
   EXPECT_EQ(s12.physical_max(), 2047 * 0.25 - 1);
 }
 
+TEST(Dbc, AcceptsAUtf8ByteOrderMark) {
+  const Database db = parse_dbc("\xEF\xBB\xBFVERSION \"x\"\nBO_ 1 X: 8 A\n", "bom.dbc");
+  EXPECT_EQ(db.version, "x");
+  EXPECT_EQ(db.messages.size(), 1u);
+}
+
 TEST(Dbc, BadFilesNameFileLineAndFix) {
   const std::string h(kHeader);  // 7 lines
   struct Case {
