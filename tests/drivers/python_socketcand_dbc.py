@@ -41,7 +41,11 @@ def crc8(b):
             c = ((c << 1) ^ 0x07) & 0xFF if c & 0x80 else (c << 1) & 0xFF
     return c
 
-srv = rigsim_socketcand.serve(rigsim, port, 200, 10, 30)
+# Real time: python-can 4.1 (Debian 12) drops the frame a 1024-byte read
+# splits (its parser discards the next '<'; fixed upstream in python-can
+# PR 1700), which it cannot avoid at 8000 frames/s; the real socketcand's
+# framing, which rigsim serve sends, is no help there.
+srv = rigsim_socketcand.serve(rigsim, port, 200, 1, 30)
 try:
     bus = rigsim_socketcand.connect(port)
     samples, health, part, last = [], 0, [], None
