@@ -3,18 +3,43 @@
 // database. Input: DBC text up to the first NUL byte; after it, records of
 // [message index, 64 data bytes]. The parser must either return a database
 // or throw rig::InputError "FILE:LINE: ..."; a compiled signal must decode
-// any frame of its message's size to a value inside its own range.
+// any frame of its message's size to a value inside its own range. When
+// proto/imu-map.toml (embedded below) resolves against the fuzzed database
+// (a mutated imu.dbc), the frames also go through a DbcStreamDecoder.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <string_view>
 
 #include "fuzz_check.h"
 #include "rig/calib/run_format.h"  // rig::InputError
 #include "rig/proto/dbc.h"
+#include "rig/proto/imu_dbc.h"
 
 using namespace rig::proto::dbc;
+
+static const char kOurMap[] = R"(format = "rig-imu-map/1"
+quantity = "increments"
+messages = ["IMU_DTHETA_XY", "IMU_DTHETA_Z_DV_X", "IMU_DV_YZ", "IMU_SAMPLE"]
+[gyro]
+x = "IMU_DTHETA_XY.dtheta_x"
+y = "IMU_DTHETA_XY.dtheta_y"
+z = "IMU_DTHETA_Z_DV_X.dtheta_z"
+[accel]
+x = "IMU_DTHETA_Z_DV_X.dv_x"
+y = "IMU_DV_YZ.dv_y"
+z = "IMU_DV_YZ.dv_z"
+[counter]
+signal = "IMU_SAMPLE.counter"
+[time]
+signal = "IMU_SAMPLE.time_us"
+[status]
+signal = "IMU_SAMPLE.status"
+[temperature]
+signal = "IMU_HEALTH.temperature"
+)";
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto* text = reinterpret_cast<const char*>(data);
@@ -44,10 +69,28 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
     }
   }
+  std::unique_ptr<rig::proto::imu::DbcStreamDecoder> imu;
+  try {
+    imu = std::make_unique<rig::proto::imu::DbcStreamDecoder>(
+        rig::proto::imu::parse_imu_map(kOurMap, "m.toml", db));
+  } catch (const rig::InputError& e) {
+    FUZZ_CHECK(std::string_view(e.what()).starts_with("m.toml:") ||
+               std::string_view(e.what()).starts_with("f.dbc:"));
+  }
+  uint64_t frames = 0;
   size_t pos = nul == std::string_view::npos ? size : nul + 1;
   for (; pos + 65 <= size; pos += 65) {
     const Message& m = db.messages[data[pos] % db.messages.size()];
     const uint8_t* frame = data + pos + 1;  // 64 bytes: any message size fits
+    if (imu) {
+      rig::proto::imu::Reading r;
+      ++frames;
+      // the selector's high bits: a wrong length now and then
+      const size_t len = data[pos] & 0x80 ? data[pos] % 65 : m.size;
+      if (imu->push(m.id, m.extended, false, frame, len, r) == rig::proto::imu::FrameEvent::sample)
+        FUZZ_CHECK(std::isfinite(r.t_s));
+      FUZZ_CHECK(imu->counters().frames == frames);
+    }
     for (const auto& e : sigs) {
       if (e.m != &m) continue;
       FUZZ_CHECK(static_cast<size_t>(e.c.field.first_byte) + e.c.field.nbytes <= m.size);
