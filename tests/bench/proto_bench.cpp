@@ -1,10 +1,13 @@
 // IMU CAN decode speed: frames/s through the full StreamDecoder (assembly,
-// CRC, counter bookkeeping, SI conversion). Issue 6 asks >= 1 M frames/s.
+// CRC, counter bookkeeping, SI conversion). Issue 6 asks >= 1 M frames/s;
+// the DBC path (DbcStreamDecoder, proto/imu.dbc + proto/imu-map.toml, the
+// same frames) >= 5 M frames/s (issue 16).
 #include <benchmark/benchmark.h>
 
 #include <vector>
 
 #include "rig/proto/imu_can.h"
+#include "rig/proto/imu_dbc.h"
 #include "rig/proto/word_codec.h"
 
 using namespace rig::proto;
@@ -26,9 +29,10 @@ static std::vector<CanFrame> make_stream(int samples) {
   return v;
 }
 
-static void BM_ImuStreamDecode(benchmark::State& state) {
+/// Frames/s of `dec` over the emulator's stream (any decoder with push(frame, reading)).
+template <class Decoder>
+static void decode_frames(benchmark::State& state, Decoder& dec) {
   const auto frames = make_stream(8192);
-  imu::StreamDecoder dec;
   imu::Reading r;
   double sink = 0;
   for (auto _ : state) {
@@ -36,11 +40,24 @@ static void BM_ImuStreamDecode(benchmark::State& state) {
       if (dec.push(f, r) == imu::FrameEvent::sample) sink += r.dtheta_rad[0];
     benchmark::DoNotOptimize(sink);
   }
+  if (dec.counters().samples == 0) state.SkipWithError("no sample decoded");
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(frames.size()));
   state.counters["frames_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations() * frames.size()), benchmark::Counter::kIsRate);
 }
+
+static void BM_ImuStreamDecode(benchmark::State& state) {
+  imu::StreamDecoder dec;
+  decode_frames(state, dec);
+}
 BENCHMARK(BM_ImuStreamDecode);
+
+static void BM_ImuDbcStreamDecode(benchmark::State& state) {
+  const auto db = dbc::read_dbc(RIG_SOURCE_DIR "/proto/imu.dbc");
+  imu::DbcStreamDecoder dec(imu::load_imu_map(RIG_SOURCE_DIR "/proto/imu-map.toml", db));
+  decode_frames(state, dec);
+}
+BENCHMARK(BM_ImuDbcStreamDecode);
 
 static void BM_ImuEncodeSample(benchmark::State& state) {
   imu::WireSample s;
