@@ -326,16 +326,17 @@ struct Daemon::Impl {
     if (seq) seq->note_safety(j);
   }
 
-  /// One table poll is one table.csv row: while a run records, poll at
-  /// table_rate_hz in sensor time, i.e. faster when the IMU's clock outruns
-  /// the wall (an emulator at a time scale), never slower than
-  /// table_poll_s (wall); idle (no rows to record, no axis commanded), at
-  /// table_poll_s or kIdlePoll_s, whichever is slower.
+  /// One table poll is one table.csv row: while a run is under way (its
+  /// preflight and moves as well as its recording: in-position and faults
+  /// are seen by these polls), poll at table_rate_hz in sensor time, i.e.
+  /// faster when the IMU's clock outruns the wall (an emulator at a time
+  /// scale), never slower than table_poll_s (wall); idle (no run, no axis
+  /// commanded), at table_poll_s or kIdlePoll_s, whichever is slower.
   void adapt_table_poll() {
     if (!table || !stream) return;
-    const bool recording = seq && seq->recording();
-    const double scale = recording ? stream->time_scale() : 0.0;
-    double period_s = recording ? cfg.table_poll_s : std::max(cfg.table_poll_s, kIdlePoll_s);
+    const bool running = seq && !seq->done();
+    const double scale = running ? stream->time_scale() : 0.0;
+    double period_s = running ? cfg.table_poll_s : std::max(cfg.table_poll_s, kIdlePoll_s);
     if (scale > 0) period_s = std::min(period_s, 1.0 / (cfg.table_rate_hz * scale));
     const auto us = std::chrono::microseconds(std::lround(period_s * 1e6));
     if (us == table_poll_us) return;

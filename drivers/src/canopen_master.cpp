@@ -79,6 +79,8 @@ void Master::send(const CanFrame& f) {
 }
 
 void Master::set_sync_period(std::chrono::milliseconds p) {
+  // A shorter period takes effect at once, not after the old one's wait.
+  if (sync_on_ && p < t_.sync_period) next_sync_ = std::min(next_sync_, Clock::now() + p);
   t_.sync_period = p;
 }
 

@@ -111,14 +111,20 @@ struct CanopenTurntable::Protocol final : TurntableProtocol {
     configured = false;
   }
 
-  void poll(Clock::time_point until) override {
-    // The poll period is the SYNC period (one state update per SYNC), never
-    // below the configured one: the bus load stays what was planned for it
-    // (the IMU may share the bus).
+  /// The poll period is the SYNC period (one state update per SYNC), never
+  /// below the configured one: the bus load stays what was planned for it
+  /// (the IMU may share the bus). Taken up by every poll and every command
+  /// (a command's waits run on SYNC too, and back-to-back commands leave no
+  /// poll in between: rigd speeds the polls up as a run starts).
+  void follow_poll_period() {
     const auto want =
         std::max(std::chrono::duration_cast<std::chrono::milliseconds>(link->poll_period()),
                  std::max(opt.sync_period, std::chrono::milliseconds(2)));
     if (want != master->sync_period()) master->set_sync_period(want);
+  }
+
+  void poll(Clock::time_point until) override {
+    follow_poll_period();
     // Service the bus (SYNC, heartbeats, TPDOs) for up to one period, back
     // at once for a command.
     master->pump_until(std::max(until, Clock::now() + std::chrono::milliseconds(2)),
@@ -127,6 +133,7 @@ struct CanopenTurntable::Protocol final : TurntableProtocol {
 
   void execute(const TurntableCommand& c) override {
     using K = TurntableCommand::Kind;
+    follow_poll_period();
     const int i = static_cast<int>(c.axis);
     executing = c.kind != K::stop_all;
     struct Done {

@@ -77,14 +77,52 @@ bool wait_readable(int fd, std::chrono::milliseconds timeout) {
   }
 }
 
-void write_all(int fd, const char* buf, size_t n, const std::string& what) {
+bool wait_writable(int fd, std::chrono::milliseconds timeout) {
+  pollfd p{fd, POLLOUT, 0};
+  for (;;) {
+    const int rc = ::poll(&p, 1, static_cast<int>(timeout.count()));
+    if (rc < 0 && errno == EINTR) continue;
+    if (rc < 0) throw DriverError("poll: " + errno_text(errno));
+    return rc > 0;
+  }
+}
+
+namespace {
+/// The one write loop: `put` writes what it can without blocking (-1 and
+/// errno as write(2)); waits for room at most `timeout` in all.
+template <class Put>
+void write_within(int fd, const char* buf, size_t n, const std::string& what,
+                  std::chrono::milliseconds timeout, Put put) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
   while (n > 0) {
-    const ssize_t w = ::send(fd, buf, n, MSG_NOSIGNAL);
+    const ssize_t w = put(buf, n);
     if (w < 0 && errno == EINTR) continue;
-    if (w < 0) throw DriverError(what + ": send failed: " + errno_text(errno));
+    if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      const auto left =
+          std::chrono::ceil<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+      if (left.count() <= 0 || !wait_writable(fd, left))
+        throw DriverError(what + ": write timed out after " + std::to_string(timeout.count()) +
+                          " ms (the other end takes no data)");
+      continue;
+    }
+    if (w < 0) throw DriverError(what + ": write failed: " + errno_text(errno));
     buf += w;
     n -= static_cast<size_t>(w);
   }
+}
+}  // namespace
+
+void write_all(int fd, const char* buf, size_t n, const std::string& what,
+               std::chrono::milliseconds timeout) {
+  write_within(fd, buf, n, what, timeout, [fd](const char* b, size_t k) {
+    return ::send(fd, b, k, MSG_NOSIGNAL | MSG_DONTWAIT);
+  });
+}
+
+void write_all_serial(int fd, const char* buf, size_t n, const std::string& what,
+                      std::chrono::milliseconds timeout) {
+  write_within(fd, buf, n, what, timeout,
+               [fd](const char* b, size_t k) { return ::write(fd, b, k); });
 }
 
 }  // namespace rig::drivers::net

@@ -123,7 +123,7 @@ class Stream {
 
   void open_serial(const ScpiSerialSpec& s, const std::string& what) {
     close();
-    const int fd = ::open(s.device.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);
+    const int fd = ::open(s.device.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) throw LinkError(what + ": cannot open " + s.device + ": " + net::errno_text(errno));
     termios t{};
     if (::tcgetattr(fd, &t) != 0) {
@@ -170,19 +170,13 @@ class Stream {
   /// Writes the whole line. Throws LinkError.
   void send(std::string_view text, const std::string& what) {
     if (fd_ < 0) throw LinkError(what + ": not connected");
-    if (socket_) {
-      try {
+    try {
+      if (socket_)
         net::write_all(fd_, text.data(), text.size(), what);
-      } catch (const DriverError& e) {
-        throw LinkError(e.what());
-      }
-      return;
-    }
-    while (!text.empty()) {
-      const ssize_t w = ::write(fd_, text.data(), text.size());
-      if (w < 0 && errno == EINTR) continue;
-      if (w < 0) throw LinkError(what + ": write failed: " + net::errno_text(errno));
-      text.remove_prefix(static_cast<size_t>(w));
+      else
+        net::write_all_serial(fd_, text.data(), text.size(), what);
+    } catch (const DriverError& e) {
+      throw LinkError(e.what());
     }
   }
 

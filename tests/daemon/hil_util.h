@@ -10,17 +10,6 @@
 
 namespace rig::daemon::test {
 
-/// The run's outcome.json once the end-of-run solve has landed in it.
-inline json wait_outcome(const fs::path& dir) {
-  json oc;
-  for (int i = 0; i < 500; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
-  return oc;
-}
-
 /// Expects every calibrated term within `max_z` sigma of the truth; returns
 /// the worst |z| and, in `terms`, each term's z ("dKax 0.63 ...").
 inline double expect_terms_within_sigma(const Calibration& cal, const Calibration& truth,

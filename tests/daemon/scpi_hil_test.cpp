@@ -54,7 +54,7 @@ TEST(ScpiHil, TableEstopAbortsTheRun) {
   ASSERT_TRUE(wrc.has_value());
   EXPECT_EQ(*wrc, 3) << watch.output();
   const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  const json oc = wait_outcome(dir);
+  const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted");
   EXPECT_NE(oc["reason"].get<std::string>().find("estop"), std::string::npos) << oc;
   const rig::Run rec = read_run(dir);

@@ -152,34 +152,13 @@ class ModbusTcpRig final : public ModbusRig {
 /// A dropped link is a silent line (nothing answers), as a pulled cable.
 class ModbusRtuRig final : public ModbusRig {
  public:
-  ~ModbusRtuRig() override {
-    slave_.reset();
-    if (socat_ > 0) {
-      kill(socat_, SIGTERM);
-      waitpid(socat_, nullptr, 0);
-    }
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
+  ~ModbusRtuRig() override { slave_.reset(); }
   std::string start() override {
-    if (access("/usr/bin/socat", X_OK) != 0) return "socat not installed (/usr/bin/socat)";
-    std::filesystem::create_directories(dir_);
-    socat_ = fork();
-    if (socat_ == 0) {
-      execl("/usr/bin/socat", "socat", ("pty,raw,echo=0,link=" + dir_ + "/a").c_str(),
-            ("pty,raw,echo=0,link=" + dir_ + "/b").c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    if (!test::wait_for(
-            [&] {
-              return std::filesystem::exists(dir_ + "/a") && std::filesystem::exists(dir_ + "/b");
-            },
-            5s))
-      throw std::runtime_error("socat did not create the pty pair in " + dir_);
-    start_slave("modbus-rtu:" + dir_ + "/a:115200:8N1");
+    if (std::string why = pty_.start(); !why.empty()) return why;
+    start_slave("modbus-rtu:" + pty_.a() + ":115200:8N1");
     return "";
   }
-  std::string spec() const override { return "modbus-rtu:" + dir_ + "/b:115200:8N1"; }
+  std::string spec() const override { return "modbus-rtu:" + pty_.b() + ":115200:8N1"; }
   std::chrono::milliseconds stop_latency_limit() const override {
     // One line: the stop goes after the running request's timeout.
     return drivers::ModbusOptions{}.response_timeout + 150ms;
@@ -194,9 +173,7 @@ class ModbusRtuRig final : public ModbusRig {
   }
 
  private:
-  std::string dir_ = "/tmp/rig-conformance-rtu-" + std::to_string(getpid()) + "-" +
-                     std::to_string(test_support::free_port());
-  pid_t socat_ = -1;
+  test::PtyPair pty_{"rig-conformance-rtu"};
 };
 
 const ConformanceRigRegistrar kTcp("modbus_tcp", [] { return std::make_unique<ModbusTcpRig>(); });

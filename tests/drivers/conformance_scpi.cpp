@@ -112,39 +112,16 @@ class ScpiTcpRig final : public ScpiRig {
 /// A socat pty pair, the server on one end, the driver on the other.
 class ScpiSerialRig final : public ScpiRig {
  public:
-  ~ScpiSerialRig() override {
-    serve_.reset();
-    if (socat_ > 0) {
-      kill(socat_, SIGTERM);
-      waitpid(socat_, nullptr, 0);
-    }
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
+  ~ScpiSerialRig() override { serve_.reset(); }
   std::string start() override {
-    if (access("/usr/bin/socat", X_OK) != 0) return "socat not installed (/usr/bin/socat)";
-    std::filesystem::create_directories(dir_);
-    socat_ = fork();
-    if (socat_ == 0) {
-      execl("/usr/bin/socat", "socat", ("pty,raw,echo=0,link=" + dir_ + "/a").c_str(),
-            ("pty,raw,echo=0,link=" + dir_ + "/b").c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    if (!test::wait_for(
-            [&] {
-              return std::filesystem::exists(dir_ + "/a") && std::filesystem::exists(dir_ + "/b");
-            },
-            5s))
-      throw std::runtime_error("socat did not create the pty pair in " + dir_);
-    start_server("scpi-serial:" + dir_ + "/a:115200");
+    if (std::string why = pty_.start(); !why.empty()) return why;
+    start_server("scpi-serial:" + pty_.a() + ":115200");
     return "";
   }
-  std::string spec() const override { return "scpi-serial:" + dir_ + "/b:115200"; }
+  std::string spec() const override { return "scpi-serial:" + pty_.b() + ":115200"; }
 
  private:
-  std::string dir_ = "/tmp/rig-conformance-scpi-" + std::to_string(getpid()) + "-" +
-                     std::to_string(test_support::free_port());
-  pid_t socat_ = -1;
+  test::PtyPair pty_{"rig-conformance-scpi"};
 };
 
 const ConformanceRigRegistrar kTcp("scpi_tcp", [] { return std::make_unique<ScpiTcpRig>(); });

@@ -3,7 +3,10 @@
 serve` (200 Hz IMU, real time) for SECONDS and must log no warning. The real
 socketcand writes "< frame ... >" messages back to back; python-can 4.1
 logs "Bad data: No opening < found" for anything after the last '>' of a
-read (rigsim serve used to add a space after each message).
+read (rigsim serve used to add a space after each message). python-can 4.1
+also warns "Got incomplete message" when one of its 1024-byte reads ends
+inside a message, which any stream server causes once the client lags (a
+loaded machine): those are counted and shown, not failed on.
 Usage: python_socketcand_warnings.py RIGSIM [SECONDS]"""
 import logging, os, sys, time
 import rigsim_socketcand
@@ -37,10 +40,13 @@ try:
     bus.shutdown()
     # 200 samples/s x 4 frames (+ health): at least half of them in the time
     assert frames >= 400 * seconds, f"only {frames} frames in {seconds} s"
-    if count.records:
-        print(f"{len(count.records)} warnings from python-can, first: {count.records[0]!r}")
+    split = [r for r in count.records if r.startswith("Got incomplete message")]
+    framing = [r for r in count.records if r not in split]
+    if framing:
+        print(f"{len(framing)} warnings from python-can, first: {framing[0]!r}")
         sys.exit(1)
-    print(f"python-can socketcand: {frames} frames in {seconds:g} s, no warning")
+    print(f"python-can socketcand: {frames} frames in {seconds:g} s, no framing warning"
+          f" ({len(split)} reads ended inside a message)")
 finally:
     srv.terminate()
     srv.wait(timeout=10)

@@ -193,17 +193,9 @@ TEST(ScpiTurntable, IdentifiesMovesRatesAndStopsOverTcp) {
 
 // A socat pty pair: the emulator on one end, the driver on the other.
 TEST(ScpiTurntable, IdentifiesMovesRatesAndStopsOverAPtyPair) {
-  if (std::system("command -v socat >/dev/null 2>&1") != 0) GTEST_SKIP() << "socat not installed";
-  const fs::path dir = fs::temp_directory_path() / ("scpi-pty-" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  const std::string a = (dir / "a").string(), b = (dir / "b").string();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    execlp("socat", "socat", ("pty,raw,echo=0,link=" + a).c_str(),
-           ("pty,raw,echo=0,link=" + b).c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  ASSERT_TRUE(wait_for([&] { return fs::exists(a) && fs::exists(b); }, 5s));
+  rig::test::PtyPair pty("scpi-pty");
+  if (const std::string why = pty.start(); !why.empty()) GTEST_SKIP() << why;
+  const std::string a = pty.a(), b = pty.b();
   {
     ScpiRig rig("scpi-serial:" + a + ":115200");
     ScpiTurntable tt(parse_scpi_spec("scpi-serial:" + b + ":115200"), fast());
@@ -213,9 +205,6 @@ TEST(ScpiTurntable, IdentifiesMovesRatesAndStopsOverAPtyPair) {
     // a stop on the one line while nothing else runs: acknowledged by the next exchange
     EXPECT_EQ(run([&](Completion c) { tt.stop_all(c); }), "");
   }
-  kill(pid, SIGTERM);
-  waitpid(pid, nullptr, 0);
-  fs::remove_all(dir);
 }
 
 TEST(ScpiTurntable, AnotherModelIsRefusedByName) {

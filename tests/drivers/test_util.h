@@ -1,8 +1,14 @@
 #pragma once
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <functional>
+#include <stdexcept>
+#include <string>
+#include <system_error>
 #include <thread>
 
 namespace rig::test {
@@ -19,4 +25,49 @@ inline bool wait_for(const std::function<bool()>& cond, std::chrono::millisecond
   }
   return cond();
 }
+
+/// A socat pty pair, `a()` and `b()` its two ends (a device on one, the
+/// driver on the other); socat stops and the links go with the object.
+class PtyPair {
+ public:
+  explicit PtyPair(const std::string& tag)
+      : dir_(std::filesystem::temp_directory_path() /
+             (tag + "-" + std::to_string(getpid()) + "-" + std::to_string(++count()))) {}
+  ~PtyPair() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  PtyPair(const PtyPair&) = delete;
+  PtyPair& operator=(const PtyPair&) = delete;
+  /// Starts socat; "" once both ends exist, or why the pair cannot be made
+  /// here (socat not installed, to skip on). Throws if socat fails.
+  std::string start() {
+    if (access("/usr/bin/socat", X_OK) != 0) return "socat not installed (/usr/bin/socat)";
+    std::filesystem::create_directories(dir_);
+    pid_ = fork();
+    if (pid_ == 0) {
+      execl("/usr/bin/socat", "socat", ("pty,raw,echo=0,link=" + a()).c_str(),
+            ("pty,raw,echo=0,link=" + b()).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    if (!wait_for([&] { return std::filesystem::exists(a()) && std::filesystem::exists(b()); },
+                  std::chrono::seconds(5)))
+      throw std::runtime_error("socat did not create the pty pair in " + dir_.string());
+    return "";
+  }
+  std::string a() const { return (dir_ / "a").string(); }
+  std::string b() const { return (dir_ / "b").string(); }
+
+ private:
+  static int& count() {
+    static int n = 0;
+    return n;
+  }
+  std::filesystem::path dir_;
+  pid_t pid_ = -1;
+};
 }  // namespace rig::test

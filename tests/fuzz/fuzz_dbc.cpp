@@ -6,6 +6,7 @@
 // any frame of its message's size to a value inside its own range. When
 // proto/imu-map.toml (embedded below) resolves against the fuzzed database
 // (a mutated imu.dbc), the frames also go through a DbcStreamDecoder.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
