@@ -8,7 +8,6 @@ import os, re, sys, time
 import rigsim_socketcand
 
 rigsim, dbc_path = sys.argv[1], sys.argv[2]
-port = 20000 + (os.getpid() * 13) % 30000
 
 # ---- DBC: BO_ id name: len node / SG_ name : start|len@1(+|-) (factor,offset) ----
 msgs = {}
@@ -45,9 +44,9 @@ def crc8(b):
 # splits (its parser discards the next '<'; fixed upstream in python-can
 # PR 1700), which it cannot avoid at 8000 frames/s; the real socketcand's
 # framing, which rigsim serve sends, is no help there.
-srv = rigsim_socketcand.serve(rigsim, port, 200, 1, 30)
+srv, port = rigsim_socketcand.serve(rigsim, 200, 1, 30)
 try:
-    bus = rigsim_socketcand.connect(port)
+    bus = rigsim_socketcand.connect(srv, port)
     samples, health, part, last = [], 0, [], None
     end = time.time() + 15
     while len(samples) < 400 and time.time() < end:

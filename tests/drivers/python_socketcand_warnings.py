@@ -13,7 +13,6 @@ import rigsim_socketcand
 
 rigsim = sys.argv[1]
 seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 5.0
-port = 20000 + (os.getpid() * 17 + 7) % 30000
 
 
 class Count(logging.Handler):
@@ -28,9 +27,9 @@ class Count(logging.Handler):
 count = Count()
 logging.getLogger("can").addHandler(count)
 
-srv = rigsim_socketcand.serve(rigsim, port, 200, 1, seconds + 20)
+srv, port = rigsim_socketcand.serve(rigsim, 200, 1, seconds + 20)
 try:
-    bus = rigsim_socketcand.connect(port)
+    bus = rigsim_socketcand.connect(srv, port)
     count.records.clear()  # connection attempts before the server listened
     frames = 0
     end = time.time() + seconds
