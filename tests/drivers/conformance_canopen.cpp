@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "../loopback_port.h"
-#include "conformance_rig.h"
+#include "conformance_sim_table.h"
 #include "rig/proto/canopen.h"
 #include "rig/sim/pacer.h"
 #include "rig/sim/scenario.h"
@@ -108,8 +108,9 @@ class Tap final : public drivers::CanTransport {
   std::map<uint16_t, uint64_t> emcy_;
 };
 
-class CanopenRig final : public ConformanceRig {
+class CanopenRig final : public SimTableRig {
  public:
+  CanopenRig() : SimTableRig(sim::turntable_config(sim::load_scenario("paper")), 7) {}
   std::string start() override {
     pacer_.start(0.0);
     tap_ = std::make_unique<Tap>("socketcand:127.0.0.1:" + std::to_string(port_) + ":can0");
@@ -130,11 +131,7 @@ class CanopenRig final : public ConformanceRig {
     return std::chrono::milliseconds(kHeartbeatTimeoutMs);  // the drives' consumer time
   }
 
-  std::string estop(bool asserted) override {
-    std::lock_guard lk(m_);
-    table_.set_estop(asserted);  // each drive faults EMCY 0x5441 (enable input)
-    return "";
-  }
+  // estop(): SimTableRig's; each drive then faults with EMCY 0x5441 (enable input).
   std::string interlock(bool) override {
     return "CiA 402 drives have no door-interlock input: rigd reads the interlock from its GPIO "
            "lines (gpio.h), not from a CANopen table";
@@ -180,18 +177,10 @@ class CanopenRig final : public ConformanceRig {
           n, 0x1016, 1, (uint32_t{kMasterNode} << 16) | uint32_t{kHeartbeatTimeoutMs}, 4));
     return lapsed ? "" : "the drives sent no EMCY 0x8130 within 2 s of a 1 ms consumer time";
   }
-  AxisTruth truth(Axis a) override {
-    std::lock_guard lk(m_);
-    const int i = static_cast<int>(a);
-    return {table_.true_angles_rad()[i], table_.turntable().true_rates(table_.now_s())[i]};
-  }
   StopsSeen stops_seen() override { return tap_->stops(); }
 
  private:
   int port_ = test_support::free_port();
-  sim::Scenario scenario_ = sim::load_scenario("paper");
-  sim::serve::SimTable table_{sim::turntable_config(scenario_), 7};
-  std::mutex m_;
   sim::Pacer pacer_{50.0};  ///< 50 simulated s per wall s
   std::unique_ptr<Tap> tap_;
   std::unique_ptr<sim::serve::Cia402Drives> drives_;

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "../loopback_port.h"
-#include "conformance_rig.h"
+#include "conformance_sim_table.h"
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/proto/modbus_map.h"
 #include "rig/sim/serve/emulated_rig.h"
@@ -62,7 +62,7 @@ class ObservedTable final : public sim::serve::TableBackend {
 };
 
 /// What both Modbus rigs share: the table, the slave and the hooks.
-class ModbusRig : public ConformanceRig {
+class ModbusRig : public SimTableRig {
  public:
   std::string identification_contains() const override { return "protocol 1.0"; }
   bool has_table_flags() const override { return true; }
@@ -70,16 +70,6 @@ class ModbusRig : public ConformanceRig {
     return drivers::ModbusOptions{}.watchdog_timeout;  // what open_turntable arms
   }
 
-  std::string estop(bool asserted) override {
-    std::lock_guard lk(m_);
-    table_.set_estop(asserted);
-    return "";
-  }
-  std::string interlock(bool closed) override {
-    std::lock_guard lk(m_);
-    table_.set_interlock(closed);
-    return "";
-  }
   std::string mute_axis(Axis a) override {
     slave_->mute_axis(static_cast<int>(a));
     return "";
@@ -99,11 +89,6 @@ class ModbusRig : public ConformanceRig {
     slave_->stall_for(static_cast<int>(watchdog_timeout().count()) + 300);
     return "";
   }
-  AxisTruth truth(Axis a) override {
-    std::lock_guard lk(m_);
-    const int i = static_cast<int>(a);
-    return {table_.true_angles_rad()[i], table_.turntable().true_rates(table_.now_s())[i]};
-  }
   StopsSeen stops_seen() override {
     std::lock_guard lk(m_);
     return observed_.stops();
@@ -120,9 +105,7 @@ class ModbusRig : public ConformanceRig {
   }
 
   static constexpr double kTimeScale = 20.0;  ///< simulated s per wall s
-  sim::serve::SimTable table_{sim::TurntableConfig{}, 1};
   ObservedTable observed_{table_};
-  std::mutex m_;
   Clock::time_point t0_ = Clock::now();
   std::unique_ptr<sim::serve::ModbusSlave> slave_;
 };

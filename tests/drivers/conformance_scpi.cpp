@@ -9,7 +9,7 @@
 #include <mutex>
 
 #include "../loopback_port.h"
-#include "conformance_rig.h"
+#include "conformance_sim_table.h"
 #include "rig/drivers/scpi_turntable.h"
 #include "rig/proto/modbus_map.h"
 #include "rig/sim/serve/emulated_rig.h"
@@ -24,22 +24,12 @@ using drivers::FaultCause;
 using namespace std::chrono_literals;
 
 /// What both SCPI rigs share: the table, the server and the hooks.
-class ScpiRig : public ConformanceRig {
+class ScpiRig : public SimTableRig {
  public:
   std::string identification_contains() const override { return "rig-scpi-turntable/1"; }
   bool has_table_flags() const override { return true; }
   std::chrono::milliseconds watchdog_timeout() const override {
     return drivers::ScpiOptions{}.watchdog_timeout;  // what open_turntable arms
-  }
-  std::string estop(bool asserted) override {
-    std::lock_guard lk(m_);
-    table_.set_estop(asserted);
-    return "";
-  }
-  std::string interlock(bool closed) override {
-    std::lock_guard lk(m_);
-    table_.set_interlock(closed);
-    return "";
   }
   std::string mute_axis(Axis a) override {
     sim::serve::ScpiFault f;
@@ -73,11 +63,6 @@ class ScpiRig : public ConformanceRig {
     serve_->stall_for(static_cast<int>(watchdog_timeout().count()) + 300);
     return "";
   }
-  AxisTruth truth(Axis a) override {
-    std::lock_guard lk(m_);
-    const int i = static_cast<int>(a);
-    return {table_.true_angles_rad()[i], table_.turntable().true_rates(table_.now_s())[i]};
-  }
   StopsSeen stops_seen() override {
     const auto s = serve_->stops();
     return {s.count, s.last};
@@ -91,8 +76,6 @@ class ScpiRig : public ConformanceRig {
     serve_->start();
   }
   static constexpr double kTimeScale = 20.0;  ///< simulated s per wall s
-  sim::serve::SimTable table_{sim::TurntableConfig{}, 1};
-  std::mutex m_;
   Clock::time_point t0_ = Clock::now();
   std::unique_ptr<sim::serve::ScpiServe> serve_;
 };
