@@ -27,6 +27,7 @@
 using namespace rig;
 using namespace rig::drivers;
 using namespace std::chrono_literals;
+using rig::test::run;
 using rig::test::wait_for;
 namespace scpi = rig::proto::scpi;
 namespace fs = std::filesystem;
@@ -111,15 +112,6 @@ TEST(ScpiCodec, UnitsAndHeaders) {
 }
 
 // ---- driver against the emulated table ------------------------------------------------
-
-template <class F>
-std::string run(F&& f, std::chrono::seconds limit = 10s) {
-  auto p = std::make_shared<std::promise<std::string>>();
-  auto fut = p->get_future();
-  f([p](const std::string& e) { p->set_value(e); });
-  if (fut.wait_for(limit) != std::future_status::ready) return "completion never came";
-  return fut.get();
-}
 
 void expect_has(const std::string& text, std::initializer_list<const char*> parts) {
   for (const char* p : parts) EXPECT_NE(text.find(p), std::string::npos) << p << " in: " << text;

@@ -6,6 +6,8 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <future>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -24,6 +26,17 @@ inline bool wait_for(const std::function<bool()>& cond, std::chrono::millisecond
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   return cond();
+}
+
+/// Runs a command (`f` takes its completion callback) and waits at most
+/// `limit` for the completion's text ("" = ok).
+template <class F>
+std::string run(F&& f, std::chrono::seconds limit = std::chrono::seconds(10)) {
+  auto p = std::make_shared<std::promise<std::string>>();
+  auto fut = p->get_future();
+  f([p](const std::string& e) { p->set_value(e); });
+  if (fut.wait_for(limit) != std::future_status::ready) return "completion never came";
+  return fut.get();
 }
 
 /// A socat pty pair, `a()` and `b()` its two ends (a device on one, the

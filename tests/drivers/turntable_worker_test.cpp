@@ -30,21 +30,12 @@
 using namespace rig;
 using namespace rig::drivers;
 using namespace std::chrono_literals;
+using rig::test::run;
 using rig::test::wait_for;
 namespace co = rig::proto::canopen;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-/// Runs a command and waits for its completion text ("" = ok).
-template <class F>
-std::string run(F&& f, std::chrono::seconds limit = 10s) {
-  auto p = std::make_shared<std::promise<std::string>>();
-  auto fut = p->get_future();
-  f([p](const std::string& e) { p->set_value(e); });
-  if (fut.wait_for(limit) != std::future_status::ready) return "completion never came";
-  return fut.get();
-}
 
 /// The emulated table behind the Modbus slave on a loopback port.
 struct ModbusRig {
