@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstdio>
 
+#include "fault_time.h"
 #include "rig/base/input_error.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/sim/serve/can_server.h"
@@ -21,13 +22,8 @@ constexpr std::string_view kFaultForm =
 
 CanopenFault parse_canopen_fault(std::string_view s) {
   CanopenFault f;
-  const size_t at = s.rfind('@');
-  if (at == std::string_view::npos) fail(s, "no @T");
-  const std::string t(s.substr(at + 1));
-  char* end = nullptr;
-  f.at_s = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end != '\0' || !(f.at_s >= 0)) fail(s, "time \"" + t + "\" is not >= 0");
-  std::string_view body = s.substr(0, at);
+  std::string_view body;
+  if (const std::string why = split_fault_time(s, body, f.at_s); !why.empty()) fail(s, why);
   const size_t c1 = body.find(':');
   if (c1 == std::string_view::npos) fail(s, "no axis");
   const std::string_view kind = body.substr(0, c1);

@@ -16,6 +16,7 @@
 #include <deque>
 #include <thread>
 
+#include "fault_time.h"
 #include "rig/base/input_error.h"
 #include "rig/base/units.h"
 #include "rig/drivers/error.h"
@@ -73,14 +74,8 @@ double wall_s() {
 
 ScpiFault parse_scpi_fault(std::string_view s) {
   ScpiFault f;
-  const size_t at = s.rfind('@');
-  if (at == std::string_view::npos) fail(s, "no @T");
-  const std::string t(s.substr(at + 1));
-  char* end = nullptr;
-  f.at_s = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end != '\0' || !(f.at_s >= 0) || !std::isfinite(f.at_s))
-    fail(s, "time \"" + t + "\" is not >= 0");
-  const std::string_view body = s.substr(0, at);
+  std::string_view body;
+  if (const std::string why = split_fault_time(s, body, f.at_s); !why.empty()) fail(s, why);
   const size_t c = body.find(':');
   const std::string_view kind = body.substr(0, c);
   const std::string_view arg = c == std::string_view::npos ? "" : body.substr(c + 1);
