@@ -283,19 +283,7 @@ struct RigFixture {
         std::vector<std::string>{bin("rigd"), "--config", config().string()}, dir / log, env);
   }
   /// Waits until rigd answers status with the rig ready.
-  bool wait_ready(std::chrono::milliseconds timeout = 20s) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < end) {
-      auto c = LineClient::unix_socket(socket());
-      if (c.ok()) {
-        c.read();  // banner
-        const json s = c.request({{"cmd", "status"}});
-        if (s.is_object() && s["rig"].value("ready", false)) return true;
-      }
-      std::this_thread::sleep_for(50ms);
-    }
-    return false;
-  }
+  bool wait_ready(std::chrono::milliseconds timeout = 20s) { return wait_ready_is(true, timeout); }
   json request(const json& j) {
     auto c = LineClient::unix_socket(socket());
     c.read();
@@ -307,29 +295,33 @@ struct RigFixture {
     a.insert(a.end(), args.begin(), args.end());
     return run(a, dir, timeout);
   }
-  /// Polls status until `pred(run status)` holds; false on timeout.
+  /// Polls status every `poll` until `pred(whole status reply)` holds;
+  /// false on timeout. The one polling loop of the test rigs.
   template <class Pred>
-  bool wait_run(Pred pred, std::chrono::milliseconds timeout = 60s) {
+  bool wait_status(Pred pred, std::chrono::milliseconds timeout,
+                   std::chrono::milliseconds poll = 50ms) {
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
       const json s = request({{"cmd", "status"}});
-      if (s.is_object() && s["run"].is_object() && pred(s["run"])) return true;
-      std::this_thread::sleep_for(5ms);
+      if (s.is_object() && pred(s)) return true;
+      std::this_thread::sleep_for(poll);
     }
     return false;
   }
-};
-
-/// Polls status until rig.ready equals `want`; false on timeout.
-inline bool wait_ready_is(RigFixture& rig, bool want, std::chrono::milliseconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    const json s = rig.request({{"cmd", "status"}});
-    if (s.is_object() && s["rig"].value("ready", !want) == want) return true;
-    std::this_thread::sleep_for(50ms);
+  /// Polls status until rig.ready equals `want` (absent matches neither).
+  bool wait_ready_is(bool want, std::chrono::milliseconds timeout) {
+    return wait_status(
+        [&](const json& s) { return s.value("rig", json::object()).value("ready", !want) == want; },
+        timeout);
   }
-  return false;
-}
+  /// Polls status until `pred(run status)` holds; false on timeout.
+  template <class Pred>
+  bool wait_run(Pred pred, std::chrono::milliseconds timeout = 60s) {
+    return wait_status(
+        [&](const json& s) { return s.contains("run") && s["run"].is_object() && pred(s["run"]); },
+        timeout, 5ms);
+  }
+};
 
 /// Waits (up to 10 s) for the final outcome.json (after the end-of-run solve).
 inline json final_outcome(const fs::path& dir) {

@@ -315,11 +315,11 @@ TEST(Hil, EmulatorKilledAndRestartedRigdRecoversAndRuns) {
   rig.emulator->signal(SIGKILL);
   ASSERT_TRUE(rig.emulator->wait(5s).has_value());
   std::filesystem::remove(rig.dir / "truth.json");
-  ASSERT_TRUE(wait_ready_is(rig, false, 10s)) << rig.rigd->output();
+  ASSERT_TRUE(rig.wait_ready_is(false, 10s)) << rig.rigd->output();
   const json refused = rig.request({{"cmd", "start"}});
   EXPECT_EQ(refused.value("error", ""), "rig_not_ready") << refused.dump();
   rig.start_emulator();
-  ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
+  ASSERT_TRUE(rig.wait_ready_is(true, 20s)) << rig.rigd->output();
   const json st = short_run(rig);
   EXPECT_EQ(st.value("state", ""), "completed") << st.dump() << rig.rigd->output();
   EXPECT_NE(rig.rigd->output().find("rig ready again"), std::string::npos);

@@ -125,19 +125,16 @@ struct FaultRig : RigFixture {
   /// does that. Waits until rigd's IMU time is within 10 s (0.1 s wall at
   /// time scale 100) of the emulator's table time.
   bool wait_imu_caught_up(std::chrono::milliseconds timeout = 20s) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < until) {
-      const json st = request({{"cmd", "status"}});
-      const json view = table_view();
-      const json imu_t = st.value("rig", json::object())
-                             .value("imu", json::object())
-                             .value("sensor_time_s", json(nullptr));
-      if (imu_t.is_number() && view.is_object() &&
-          view.value("t_s", 0.0) - imu_t.get<double>() < 10.0)
-        return true;
-      std::this_thread::sleep_for(50ms);
-    }
-    return false;
+    return wait_status(
+        [&](const json& st) {
+          const json imu_t = st.value("rig", json::object())
+                                 .value("imu", json::object())
+                                 .value("sensor_time_s", json(nullptr));
+          const json view = table_view();
+          return imu_t.is_number() && view.is_object() &&
+                 view.value("t_s", 0.0) - imu_t.get<double>() < 10.0;
+        },
+        timeout);
   }
   /// Starts the short plan (2 rotations at 10 deg/s); returns the reply.
   json start_short(double align_s, double dwell_s) {

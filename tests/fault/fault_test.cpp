@@ -164,7 +164,7 @@ TEST(FaultMatrix, TableGoneAndBack) {
   expect_a_lost_link(oc);
   ASSERT_TRUE(oc.contains("abort_stop")) << oc.dump(2);
   EXPECT_FALSE(oc["abort_stop"].value("stop_acked", true)) << oc.dump(2);  // nobody to ack it
-  ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
+  ASSERT_TRUE(rig.wait_ready_is(true, 20s)) << rig.rigd->output();
   const json view = rig.table_view_after(1.0);
   EXPECT_TRUE(axes_at_rest(view)) << view.dump();
   for (const auto& a : view["axes"]) EXPECT_EQ(a.value("mode", ""), "off") << view.dump();
@@ -420,13 +420,13 @@ TEST(FaultMatrix, EstopWhileTheTableLinkReconnects) {
   ASSERT_NO_FATAL_FAILURE(run_into_rotation(rig, fault_t));
   rig.table_link->cut();
   ASSERT_FALSE(rig.wait_end().is_null());
-  ASSERT_TRUE(wait_ready_is(rig, false, 10s));
+  ASSERT_TRUE(rig.wait_ready_is(false, 10s));
   const json before = rig.table_view();
   auto [rc, out] = rig.rigsim_gpio({"--estop", "on"});
   ASSERT_EQ(rc, 0) << out;
   std::this_thread::sleep_for(500ms);
   rig.table_link->restore();
-  ASSERT_TRUE(wait_ready_is(rig, true, 20s)) << rig.rigd->output();
+  ASSERT_TRUE(rig.wait_ready_is(true, 20s)) << rig.rigd->output();
   // `ready` comes with the link; the stop owed goes out right after it.
   json view = rig.table_view();
   for (int i = 0; i < 500 && view.value("stops_commanded", 0) <= before.value("stops_commanded", 0);
