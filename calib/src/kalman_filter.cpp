@@ -175,16 +175,17 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     window_nu2[slot] = nu.squaredNorm();
     window_nu2_sum += window_nu2[slot] - window_nu2[oldest];
     const double min_nu2 = opt.min_divergent_innovation_mps * opt.min_divergent_innovation_mps;
-    if (opt.innovation_test && out.updates + 1 >= window &&
+    if (opt.innovation_test && !out.divergence && out.updates + 1 >= window &&
         window_sum > 3.0 * window * opt.max_window_nis && window_nu2_sum > 3.0 * window * min_nu2) {
       const double ratio = std::sqrt(window_sum / (3.0 * window));
-      throw InputError("steps.csv: step " + std::to_string(run.steps[step_k].step) +
-                       ": the Kalman filter diverged at t = " + std::to_string(s.t_s) +
-                       " s: its innovations are " + std::to_string(ratio) +
-                       " times their predicted size over " + std::to_string(window) +
-                       " updates (limit " + std::to_string(std::sqrt(opt.max_window_nis)) +
-                       "); the IMU moved on the table, the noise is far from white, or the "
-                       "error model lacks a term (try --terms)");
+      out.divergence = KalmanDivergence{run.steps[step_k].step, s.t_s, ratio, ""};
+      out.divergence->what = ("steps.csv: step " + std::to_string(run.steps[step_k].step) +
+                              ": the Kalman filter diverged at t = " + std::to_string(s.t_s) +
+                              " s: its innovations are " + std::to_string(ratio) +
+                              " times their predicted size over " + std::to_string(window) +
+                              " updates (limit " + std::to_string(std::sqrt(opt.max_window_nis)) +
+                              "); the IMU moved on the table, the noise is far from white, or the "
+                              "error model lacks a term (try --terms)");
     }
     out.steps[step_k].mean_nis += nis;
     out.steps[step_k].updates += 1;

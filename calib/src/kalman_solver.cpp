@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "rig/calib/least_squares.h"
 #include "rig/calib/systematic_solver.h"
@@ -71,11 +72,9 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
   res.q.q_accel = res.q.q_accel.cwiseMax(kMinAccelDensity);
 
   ParamVec prior = opt.prior_sigma;
+  std::optional<KalmanDivergence> last_divergence;
   for (int it = 1; it <= std::max(1, opt.max_iterations); ++it) {
-    KalmanPassOptions po = opt.pass;
-    // The first pass from a far start linearises about a trajectory degrees
-    // off; its innovations are tested from the second pass on.
-    po.innovation_test = opt.pass.innovation_test && it > 1;
+    const KalmanPassOptions& po = opt.pass;
     NoiseDensities q = res.q;
     if (it == 1) {
       q.q_gyro = q.q_gyro.cwiseMax(kFirstPassMinGyroDensity);
@@ -97,6 +96,11 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
     res.iterations = it;
     res.updates = pass.updates;
     res.steps = pass.steps;
+    // Only the last pass is judged: an earlier one linearises about an
+    // estimate still far off (after the first, thousands of sigma), whose
+    // innovations in a fast multi-axis move exceed their prediction with no
+    // fault in the data.
+    last_divergence = pass.divergence;
     double worst = 0;
     bool small = true;
     for (int i = 0; i < kNumParams; ++i) {
@@ -115,6 +119,7 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
       prior[i] = std::min(opt.prior_sigma[i],
                           std::max(opt.later_prior_sigmas * res.sigma[i], 1e-2 * param_unit_si(i)));
   }
+  if (last_divergence) throw InputError(last_divergence->what);
   return res;
 }
 

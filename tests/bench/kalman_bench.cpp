@@ -55,7 +55,7 @@ void BM_KalmanOnePass(benchmark::State& state) {
       rig::one_second_average_densities(10 * rig::kMicroG, 0.01 * rig::kDegPerHour);
   for (auto _ : state) {
     rig::KalmanPassOptions po;
-    po.innovation_test = false;  // as solve_kalman's first pass
+    po.innovation_test = false;  // the filter alone
     const rig::KalmanPass p = rig::kalman_pass(run, comp, q, rig::kalman_default_prior_sigma(), po);
     benchmark::DoNotOptimize(p.dk[0]);
   }

@@ -213,9 +213,24 @@ TEST(Kalman, CramerRaoBoundBelowSlopeMethodAndMatchesFilterSigma) {
   }
 }
 
-// The Kalman estimator on the noisy file: within 3.5 of its sigma. (On
-// run-ideal its innovation test fires at step 5: not yet explained, see
-// calib/README.md "Kalman estimator".)
+// GIVEN the independent generator's noise-free run (50 Hz, 5 deg/s moves)
+// THEN the Kalman estimator converges, its innovation test passes on the
+//      converged pass, and every term is recovered to 1e-6 of its value
+//      (before: the second pass, still far from the truth, tripped the
+//      test at step 5 and the run was refused)
+TEST(ForeignRuns, KalmanIdealRunRecoversEveryTerm) {
+  const rig::Run run = rig::read_run(test::foreign_dir() / "run-ideal");
+  const Calibration truth = read_calibration(test::foreign_dir() / "run-ideal.truth.json");
+  const KalmanResult r = solve_kalman(run);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.observability.rank, kNumParams);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_LT(std::abs(r.estimate.k[i] - truth.parameters.k[i]),
+              1e-6 * std::abs(truth.parameters.k[i]) + 1e-6 * param_unit_si(i))
+        << kParamNames[i];
+}
+
+// The Kalman estimator on the noisy file: within 3.5 of its sigma.
 TEST(ForeignRuns, KalmanNoisyRunWithinThreeAndAHalfSigma) {
   const rig::Run run = rig::read_run(test::foreign_dir() / "run-noisy");
   const Calibration truth = read_calibration(test::foreign_dir() / "run-noisy.truth.json");

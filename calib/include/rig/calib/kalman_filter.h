@@ -24,6 +24,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,9 +60,16 @@ struct KalmanPassOptions {
   /// or generator's rounding of a few um/s is no divergence.
   double min_divergent_innovation_mps = 1e-5;
   bool coning = true, sculling = true;
-  /// false: skip the innovation test (the first pass from a far estimate,
-  /// whose linearisation error the test would take for divergence).
+  /// false: skip the innovation test.
   bool innovation_test = true;
+};
+
+/// Where the innovation test first fired in a pass (KalmanPass::divergence).
+struct KalmanDivergence {
+  int step = 0;      ///< steps.csv step of the update
+  double t_s = 0;    ///< sensor time of the update
+  double ratio = 0;  ///< RMS innovation over the window / its predicted size
+  std::string what;  ///< the refusal message, naming the step and the time
 };
 
 struct KalmanStepNis {
@@ -76,13 +84,17 @@ struct KalmanPass {
   int updates = 0;
   double mean_nis = 0;  ///< over all updates, per degree of freedom
   std::vector<KalmanStepNis> steps;
+  /// Set when the innovation test fired (the first window that did); the
+  /// pass still runs to the end. solve_kalman judges its converged pass.
+  std::optional<KalmanDivergence> divergence;
 };
 
 /// Runs the filter from the first step's alignment start to the last step's
 /// dwell end on samples compensated by `comp`, with the parameters' prior
 /// 1-sigma `prior_sigma` (SI, around the compensated values) and white-noise
-/// densities `q`. Throws InputError naming the step where the innovations
-/// exceed `max_step_nis` or turn non-finite.
+/// densities `q`. Records in `divergence` where the innovations first
+/// exceed the innovation test's limit; throws InputError naming the step
+/// where they turn non-finite.
 KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
                        const ParamVec& prior_sigma, const KalmanPassOptions& opt = {});
 
