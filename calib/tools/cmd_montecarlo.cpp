@@ -71,6 +71,11 @@ nlohmann::json stats_json(const rig::studies::ErrorStats& st) {
   return j;
 }
 
+/// One object of montecarlo.json "estimators" for a core-21 estimator.
+nlohmann::json core_estimator_json(const char* method, const nlohmann::json& parameters) {
+  return {{"method", method}, {"terms", "core"}, {"parameters", parameters}};
+}
+
 void print_table(const rig::studies::MonteCarloResult& r, int runs, bool with_paper) {
   const ParamVec t3 = paper::table3_rms();
   std::printf("%d runs, errors = estimate - truth; sigma = mean predicted 1-sigma\n", runs);
@@ -184,11 +189,13 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
     for (int i = 0; i < kNumParams; ++i)
       j["kalman"][std::string(kParamNames[i])]["cramer_rao"] = bound[i];
   }
-  if (!r.term_sets.empty()) {
-    nlohmann::json est = nlohmann::json::array();
-    for (const auto& st : r.term_sets) est.push_back(term_set_json(st));
-    j["estimators"] = est;
-  }
+  // One object per estimator run (the keys above stay for today's readers).
+  nlohmann::json est = nlohmann::json::array();
+  est.push_back(core_estimator_json("systematic", j["parameters"]));
+  est.push_back(core_estimator_json("separated", j["separated"]));
+  if (opt.kalman) est.push_back(core_estimator_json("kalman", j["kalman"]));
+  for (const auto& st : r.term_sets) est.push_back(term_set_json(st));
+  j["estimators"] = est;
   write_json(dir / "montecarlo.json", j);
   write_csv(dir / "montecarlo_runs.csv", r);
   if (!a.no_figures) {

@@ -29,8 +29,10 @@ std::filesystem::path short_scenario_file(const std::filesystem::path& dir) {
 
 TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
   // GIVEN a short scenario WHEN 4 runs are studied on 2 jobs
-  // THEN montecarlo.json is {"runs", "parameters", "separated"} with the 21
-  // parameters each {rms, mean, sigma}; the CSV has a row per run; two PNGs
+  // THEN montecarlo.json is {"runs", "parameters", "separated",
+  // "estimators"} with the 21 parameters each {rms, mean, sigma}, and one
+  // object per estimator (method, terms, the same parameters); the CSV has a
+  // row per run; two PNGs
   const auto dir = fresh_dir("mc_cli");
   const auto sc = short_scenario_file(dir);
   ASSERT_EQ(rigcal("montecarlo -q --scenario " + sc.string() + " --runs 4 --jobs 2 --seed 3 -o " +
@@ -38,7 +40,14 @@ TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
                    dir / "log.txt"),
             0);
   const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
-  ASSERT_EQ(j.size(), 3u);
+  ASSERT_EQ(j.size(), 4u);
+  const auto& est = j.at("estimators");
+  ASSERT_EQ(est.size(), 2u);
+  EXPECT_EQ(est[0].at("method"), "systematic");
+  EXPECT_EQ(est[1].at("method"), "separated");
+  for (const auto& e : est) EXPECT_EQ(e.at("terms"), "core");
+  EXPECT_EQ(est[0].at("parameters"), j.at("parameters"));
+  EXPECT_EQ(est[1].at("parameters"), j.at("separated"));
   EXPECT_EQ(j.at("runs").get<int>(), 4);
   for (const char* method : {"parameters", "separated"}) {
     const auto& p = j.at(method);
@@ -59,6 +68,29 @@ TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
   EXPECT_EQ(lines, 5);
   EXPECT_TRUE(is_png(dir / "out" / "montecarlo_systematic.png"));
   EXPECT_TRUE(is_png(dir / "out" / "montecarlo_separated.png"));
+}
+
+TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
+  // GIVEN a short scenario WHEN 2 runs are studied with --method kalman and
+  // --terms core+Ka2 THEN "estimators" holds systematic, separated, kalman
+  // (its parameters the top-level "kalman", with the Cramer-Rao bound) and
+  // the slope method with core+Ka2 (the 24 terms)
+  const auto dir = fresh_dir("mc_cli_kalman");
+  const auto sc = short_scenario_file(dir);
+  ASSERT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+Ka2 --scenario " +
+                       sc.string() + " --runs 2 --jobs 2 --seed 5 -o " + (dir / "out").string(),
+                   dir / "log.txt"),
+            0);
+  const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
+  const auto& est = j.at("estimators");
+  ASSERT_EQ(est.size(), 4u);
+  EXPECT_EQ(est[2].at("method"), "kalman");
+  EXPECT_EQ(est[2].at("terms"), "core");
+  EXPECT_EQ(est[2].at("parameters"), j.at("kalman"));
+  EXPECT_GT(est[2]["parameters"]["Bax"].at("cramer_rao").get<double>(), 0.0);
+  EXPECT_EQ(est[3].at("method"), "systematic");
+  EXPECT_EQ(est[3].at("terms"), "core+Ka2");
+  EXPECT_EQ(est[3].at("parameters").size(), static_cast<size_t>(kNumParams + 3));
 }
 
 TEST(CompareAndNavtestCli, TruthNavigatesBetterThanNone) {
