@@ -34,6 +34,8 @@ install(CODE "
        FILES \"${CMAKE_CURRENT_SOURCE_DIR}/rigd.sysusers\" RENAME rigd.conf)
   file(INSTALL DESTINATION \"\${lib}/tmpfiles.d\" TYPE FILE
        FILES \"${CMAKE_CURRENT_SOURCE_DIR}/rigd.tmpfiles\" RENAME rigd.conf)
+  file(INSTALL DESTINATION \"\${lib}/sysctl.d\" TYPE FILE
+       FILES \"${CMAKE_CURRENT_SOURCE_DIR}/rigd.sysctl\" RENAME 50-rigd.conf)
   file(INSTALL DESTINATION \"${RIGD_CONFIG_DIR}\" TYPE FILE
        FILES \"${CMAKE_CURRENT_SOURCE_DIR}/rigd.toml\" RENAME rigd.toml.example)
   if(NOT EXISTS \"\$ENV{DESTDIR}${RIGD_CONFIG}\")

@@ -185,6 +185,7 @@ struct Daemon::Impl {
           auto src = drivers::open_imu_source(
               cfg.imu, proto::imu::load_imu_decoder({cfg.imu_dbc, cfg.imu_map}));
           spdlog::info("imu: streaming from {}", src->describe());
+          if (const std::string w = src->link_warning(); !w.empty()) spdlog::warn("imu: {}", w);
           asio::post(io, [this, s = std::shared_ptr<drivers::ImuSource>(std::move(src)),
                           g = std::shared_ptr<drivers::GpioLines>(std::move(lines))]() mutable {
             on_rig_connected(s, std::move(g));

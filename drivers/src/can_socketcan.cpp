@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -52,8 +53,15 @@ class SocketCan final : public CanTransport {
       ::close(fd_);
       throw DriverError(what_ + ": bind failed: " + net::errno_text(e));
     }
-    int rcvbuf = 4 << 20;
-    setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    // SO_RCVBUF is capped at net.core.rmem_max (208 KiB on a stock kernel,
+    // ~0.1 s of a 2 kHz FD IMU); SO_RCVBUFFORCE passes it with CAP_NET_ADMIN.
+    const int rcvbuf = static_cast<int>(kCanRxBufferBytes);
+    if (setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) != 0)
+      setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    int got = 0;
+    socklen_t got_len = sizeof got;
+    if (getsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &got, &got_len) == 0)  // the kernel doubles it
+      link_warning_ = can_rx_buffer_warning(what_, kCanRxBufferBytes, static_cast<size_t>(got) / 2);
     setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
   }
   ~SocketCan() override { ::close(fd_); }
@@ -115,6 +123,7 @@ class SocketCan final : public CanTransport {
   bool carries_fd() const override { return fd_capable_; }
   uint64_t rx_dropped() const override { return bad_frames_; }
   std::string describe() const override { return what_; }
+  std::string link_warning() const override { return link_warning_; }
 
  private:
   static std::string hex_id(uint32_t id) {
@@ -123,13 +132,24 @@ class SocketCan final : public CanTransport {
     return b;
   }
 
-  std::string what_, iface_;
+  std::string what_, iface_, link_warning_;
   int fd_ = -1;
   bool fd_capable_ = false;
   uint64_t bad_frames_ = 0;
 };
 
 }  // namespace
+
+std::string can_rx_buffer_warning(std::string_view what, size_t asked_bytes, size_t got_bytes) {
+  if (got_bytes >= asked_bytes) return {};
+  return std::string(what) + ": the kernel gave a receive buffer of " +
+         std::to_string(got_bytes / 1024) + " KiB, not the " + std::to_string(asked_bytes / 1024) +
+         " KiB asked (net.core.rmem_max caps it): frames are lost while rigd is starved for more "
+         "than ~" +
+         std::to_string(std::max<size_t>(1, got_bytes / 1024 / 2)) +
+         " ms at 2 kHz; raise it (sysctl -w net.core.rmem_max=" + std::to_string(asked_bytes) +
+         ", the Debian package's /lib/sysctl.d/50-rigd.conf) or give rigd CAP_NET_ADMIN";
+}
 
 std::unique_ptr<CanTransport> open_socketcan(const SocketCanSpec& spec) {
   return std::make_unique<SocketCan>(spec);

@@ -9,7 +9,7 @@ trap 'rm -rf "$T"' EXIT
 DESTDIR=$T cmake --install "$BUILD" >"$T/install.log" 2>&1 || { cat "$T/install.log"; exit 1; }
 fail=0
 for f in bin/rigd bin/rigctl lib/systemd/system/rigd.service lib/systemd/system/rigsim.service \
-         lib/sysusers.d/rigd.conf; do
+         lib/sysusers.d/rigd.conf lib/sysctl.d/50-rigd.conf; do
   n=$(find "$T" -path "*/$f" | head -1)
   [ -n "$n" ] || { echo "FAIL: $f not installed"; fail=1; }
 done

@@ -22,7 +22,7 @@ U=$T/usr-root
 install_to "$U" /usr
 for f in usr/bin/rigd usr/bin/rigctl usr/bin/rigsim lib/systemd/system/rigd.service \
          lib/systemd/system/rigsim.service lib/sysusers.d/rigd.conf lib/tmpfiles.d/rigd.conf \
-         etc/rigd/rigd.toml etc/rigd/rigd.toml.example usr/share/doc/rigd/control.md; do
+         lib/sysctl.d/50-rigd.conf etc/rigd/rigd.toml etc/rigd/rigd.toml.example usr/share/doc/rigd/control.md; do
   check "--prefix /usr: /$f installed" test -e "$U/$f"
 done
 for u in rigd rigsim; do

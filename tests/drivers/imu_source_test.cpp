@@ -341,3 +341,18 @@ TEST(RigsimReplay, PlaysACaptureOntoSocketcandFrameForFrame) {
   EXPECT_NE(err.find(log + ":2: "), std::string::npos) << err;
   std::filesystem::remove_all(dir);
 }
+
+// GIVEN a CAN link that reports a condition that can lose frames
+// THEN the IMU source hands its warning on (rigd logs it at start)
+TEST(CanImuSource, HandsOnItsLinksWarning) {
+  struct WarningLink final : CanTransport {
+    void send(std::span<const CanFrame>) override {}
+    size_t receive(std::span<CanFrame>, std::chrono::milliseconds) override { return 0; }
+    std::string describe() const override { return "test-link"; }
+    std::string link_warning() const override { return "test-link: buffer capped"; }
+  };
+  CanImuSource src(std::make_unique<WarningLink>(), imu::ImuDecoder());
+  EXPECT_EQ(src.link_warning(), "test-link: buffer capped");
+  CanImuSource quiet(VirtualCanBus::get("imu-link-warning")->open(), imu::ImuDecoder());
+  EXPECT_EQ(quiet.link_warning(), "");
+}

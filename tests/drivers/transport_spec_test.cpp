@@ -107,3 +107,16 @@ TEST(TransportSpec, Ipv6HostsInBracketsEverywhere) {
   EXPECT_NE(error_of([] { parse_can_spec("socketcand"); }).find("too few fields"),
             std::string::npos);
 }
+
+// GIVEN a SocketCAN receive buffer the kernel capped (net.core.rmem_max)
+// THEN the link's warning names the link, both sizes and the fix; a buffer
+//      of the asked size gives none
+TEST(CanRxBuffer, ACappedBufferIsNamedWithItsFix) {
+  const std::string w = rig::drivers::can_rx_buffer_warning("socketcan:can0", 4u << 20, 212992u);
+  EXPECT_NE(w.find("socketcan:can0: "), std::string::npos) << w;
+  EXPECT_NE(w.find("208 KiB, not the 4096 KiB asked"), std::string::npos) << w;
+  EXPECT_NE(w.find("sysctl -w net.core.rmem_max=4194304"), std::string::npos) << w;
+  EXPECT_NE(w.find("~104 ms at 2 kHz"), std::string::npos) << w;
+  EXPECT_EQ(rig::drivers::can_rx_buffer_warning("socketcan:can0", 4u << 20, 4u << 20), "");
+  EXPECT_EQ(rig::drivers::can_rx_buffer_warning("socketcan:can0", 4u << 20, 8u << 20), "");
+}

@@ -34,7 +34,17 @@ class CanTransport {
   /// socketcand and the virtual bus always; SocketCAN on an interface
   /// with the CAN FD MTU (72).
   virtual bool carries_fd() const { return true; }
+  /// A condition of this link that can lose frames under load, with its
+  /// fix (empty: none known). SocketCAN: a receive buffer the kernel capped.
+  virtual std::string link_warning() const { return {}; }
 };
+
+/// The kernel receive buffer a SocketCAN socket asks for: about 2 s of a
+/// 2 kHz FD IMU (each frame costs the kernel ~1 KiB of buffer).
+inline constexpr size_t kCanRxBufferBytes = 4u << 20;
+/// SocketCAN::link_warning's text for a receive buffer of `got_bytes` when
+/// `asked_bytes` were asked (empty when it got them); `what` names the link.
+std::string can_rx_buffer_warning(std::string_view what, size_t asked_bytes, size_t got_bytes);
 
 /// Opens a client end of a CAN transport. Throws InputError for a bad string,
 /// DriverError when the bus cannot be reached.

@@ -56,6 +56,9 @@ class ImuSource {
   /// Starts a capture at the next sample boundary (nullptr: stops it).
   /// Call from the thread that reads. A source that cannot capture ignores it.
   virtual void set_capture(FrameTap* tap) { (void)tap; }
+  /// The link's CanTransport::link_warning (empty: none, or no link now).
+  /// Call from the thread that reads, or before reading starts.
+  virtual std::string link_warning() const { return {}; }
 };
 
 /// How a source opened from a transport string gets its link back.
@@ -82,6 +85,9 @@ class CanImuSource final : public ImuSource {
   proto::imu::StreamCounters counters() const override;
   double temperature_c() const override { return temperature_c_.load(std::memory_order_relaxed); }
   std::string describe() const override { return what_; }
+  std::string link_warning() const override {
+    return transport_ ? transport_->link_warning() : std::string();
+  }
   /// Links opened again after a failure.
   uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
   void set_capture(FrameTap* tap) override;
