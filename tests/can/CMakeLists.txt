@@ -35,3 +35,13 @@ add_test(NAME vcan_qemu_canopen_hil
                  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
 set_tests_properties(vcan_qemu_canopen_hil PROPERTIES SKIP_RETURN_CODE 77 LABELS "qemu;slow"
                      TIMEOUT 900 ENVIRONMENT RIG_QEMU_TIMEOUT=840)
+# rigd itself at 2 kHz on CAN FD in qemu (issue 16): rigsim serve sends the
+# IMU as rig-imu-canfd/1 on vcan0 in real time, rigd reads it through
+# proto/imu-fd.dbc and its map over a two-step plan; imu.csv must hold every
+# sample of its span, rigd count no gap, candump log every sample with no
+# counter gap (tests/can/imu_fd_vcan_guest.sh).
+add_test(NAME vcan_qemu_rigd_imu_fd
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_vcan_qemu.sh --imu-fd-hil
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(vcan_qemu_rigd_imu_fd PROPERTIES SKIP_RETURN_CODE 77 LABELS "qemu;slow"
+                     TIMEOUT 600 ENVIRONMENT RIG_QEMU_TIMEOUT=540)

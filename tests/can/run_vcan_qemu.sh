@@ -11,9 +11,13 @@
 #
 #   run_vcan_qemu.sh PATH/TO/vcan_test [vcan_test args...]
 #   run_vcan_qemu.sh --canopen-hil BIN_DIR
+#   run_vcan_qemu.sh --imu-fd-hil BIN_DIR
 # The second form (issue 8) runs canopen_vcan_guest.sh instead: rigd runs the
 # equal-interval plan against rigsim serve's CiA 402 drives on vcan0 (IMU on
 # the same bus), rigctl watches, candump must show NMT, SYNC, PDO, heartbeats.
+# The third (issue 16) runs imu_fd_vcan_guest.sh: rigd reads the IMU at
+# 2 kHz as CAN FD frames (proto/imu-fd.dbc) from vcan0 in real time through
+# a short plan; imu.csv, rigd's counters and candump must hold every sample.
 #
 # Exit: the test's rc; 77 (skip) only if qemu cannot start (no qemu, no
 # kernel, no modules, no busybox); 1 if the guest gave no result.
@@ -27,12 +31,15 @@ skip() {
 }
 
 [ $# -ge 1 ] || {
-  echo "usage: $0 PATH/TO/vcan_test [args...] | --canopen-hil BIN_DIR" >&2
+  echo "usage: $0 PATH/TO/vcan_test [args...] | --canopen-hil BIN_DIR | --imu-fd-hil BIN_DIR" >&2
   exit 2
 }
 MODE=vcan
-if [ "$1" = "--canopen-hil" ]; then
-  MODE=canopen
+HERE=$(dirname "$(readlink -f "$0")")
+if [ "$1" = "--canopen-hil" ] || [ "$1" = "--imu-fd-hil" ]; then
+  MODE=${1#--}
+  GUEST_SCRIPT=$HERE/canopen_vcan_guest.sh
+  [ "$MODE" = imu-fd-hil ] && GUEST_SCRIPT=$HERE/imu_fd_vcan_guest.sh
   BIN_DIR=$(readlink -f "${2:-}")
   set -- "$BIN_DIR/rigsim"
   for b in rigsim rigd rigctl; do
@@ -151,10 +158,16 @@ fi
 exit \$rc
 EOF
 chmod +x "$ROOT/guest-test.sh"
-if [ "$MODE" = canopen ]; then
-  cp "$(dirname "$(readlink -f "$0")")/canopen_vcan_guest.sh" "$ROOT/guest-test.sh"
+if [ "$MODE" != vcan ]; then
+  cp "$GUEST_SCRIPT" "$ROOT/guest-test.sh"
   mkdir -p "$ROOT/rig-bin"
   cp "$BIN_DIR/rigsim" "$BIN_DIR/rigd" "$BIN_DIR/rigctl" "$ROOT/rig-bin/" || skip "cannot copy rig binaries"
+fi
+# The CAN FD layout's DBC and map travel with the binaries (a checkout in
+# /tmp is hidden by the guest's tmpfs).
+if [ "$MODE" = imu-fd-hil ]; then
+  cp "$HERE/../../proto/imu-fd.dbc" "$HERE/../../proto/imu-fd-map.toml" "$ROOT/rig-bin/" ||
+    skip "cannot copy proto/imu-fd.dbc and imu-fd-map.toml"
 fi
 # The test program travels in the initramfs: the guest mounts a tmpfs over
 # the host's /tmp, where a checkout (and so the binary) may live.
@@ -202,6 +215,11 @@ fi
 chroot /host /bin/ip link set vcan0 mtu 72 || ip link set vcan0 mtu 72 || { echo "cannot set vcan0 mtu 72 (CAN FD)"; result 92; }
 chroot /host /bin/ip link set up vcan0 || ip link set up vcan0 || { echo "cannot set vcan0 up"; result 92; }
 chroot /host /bin/ip -details link show vcan0
+# A guest vCPU held back by the host must not cost frames: the receive
+# backlog (netdev_max_backlog, 1000 frames = 0.5 s at 2 kHz) made deep.
+echo 100000 >/proc/sys/net/core/netdev_max_backlog || echo "cannot raise netdev_max_backlog"
+# Loopback, for a turntable emulated over TCP in the guest (--imu-fd-hil).
+chroot /host /bin/ip link set up lo || ip link set up lo || { echo "cannot set lo up"; result 92; }
 chroot /host /bin/sh /tmp/guest-test.sh
 result $?
 EOF
@@ -212,7 +230,7 @@ chmod +x "$ROOT/init"
 echo "qemu: kernel $KERNEL, test $TEST_BIN $TEST_ARGS (software emulation, no network)"
 LOG=$WORK/console.log
 SMP=1
-[ "$MODE" = canopen ] && SMP=${RIG_QEMU_SMP:-2}  # rigsim, rigd, candump at once
+[ "$MODE" != vcan ] && SMP=${RIG_QEMU_SMP:-2}  # rigsim, rigd, candump at once
 start=$(date +%s)
 timeout "${RIG_QEMU_TIMEOUT:-300}" "$QEMU" \
   -machine pc -accel tcg -m 1024 -smp "$SMP" -nographic -no-reboot -nic none \
