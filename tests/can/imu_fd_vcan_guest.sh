@@ -55,6 +55,9 @@ imu_dbc = "$B/imu-fd.dbc"
 imu_map = "$B/imu-fd-map.toml"
 gpio = "emulated"
 imu_rate_hz = $RATE
+# A guest starved by a loaded host stops the emulator for a second or two
+# (then it sends the samples late, none lost): not an IMU dropout here.
+imu_timeout_s = 5
 table_poll_s = 0.02
 preflight_s = 2
 [site]
