@@ -6,7 +6,7 @@
 # completed and that the capture holds NMT, SYNC, PDO and heartbeat traffic.
 # Binaries in /tmp/rig-bin (rigsim, rigd, rigctl). Exit 0 = all good.
 cd /tmp || exit 90
-B=/tmp/rig-bin
+. /tmp/rig-bin/guest_rig.sh
 BUS=socketcan:vcan0
 # Software emulation is slow: a modest time scale, a 50 Hz IMU, 10 deg/s
 # rotations, 10 s windows, and a 2 s heartbeat timeout (a starved guest
@@ -28,53 +28,20 @@ gpio = "emulated"
 imu_rate_hz = 50
 table_poll_s = 0.01
 preflight_s = 2
-[site]
-latitude_deg = 45.0
-gravity_mps2 = 9.8
-earth_rate_dph = 15.04107
 [plan]
 align_s = 10
 dwell_s = 10
 rate_dps = 10
 accel_dps2 = 10
 move_rate_dps = 10
-[storage]
-dir = "/tmp/runs"
-[control]
-unix = "/tmp/rigd.sock"
 EOT
-$B/rigd --config /tmp/rigd.toml >/tmp/rigd.log 2>&1 &
-rigd=$!
-i=0
-while [ $i -lt 300 ]; do
-  $B/rigctl --socket /tmp/rigd.sock status 2>/dev/null | grep -q "rig ready" && break
-  sleep 0.2
-  i=$((i + 1))
-done
-start=$(date +%s)
-timeout 700 $B/rigctl --socket /tmp/rigd.sock start --watch >/tmp/watch.txt 2>&1
-rc=$?
-echo "RIG-CANOPEN plan: rigctl rc=$rc after $(($(date +%s) - start)) s"
+rigd_common_sections >>/tmp/rigd.toml
+start_rigd
+run_plan RIG-CANOPEN 700
 sleep 1
-kill $rigd 2>/dev/null
-wait $rigd
-kill $emu 2>/dev/null
-wait $emu
-sleep 0.3
-kill $dump 2>/dev/null
-wait $dump
+stop_rig
 
-echo "---- rigctl watch (tail)"
-tr '\r' '\n' </tmp/watch.txt | tail -3
-echo "---- rigd log (head, tail)"
-head -5 /tmp/rigd.log
-tail -6 /tmp/rigd.log
-echo "---- emulator log"
-cat /tmp/emu.log
-if [ $rc -eq 0 ] && ! grep -q "completed" /tmp/watch.txt; then
-  echo "rigctl exited 0 without \"completed\""
-  rc=5
-fi
+report_run
 
 # Traffic classes in the capture: " (000.001234)  vcan0  080   [0] "
 count() { grep -cE "vcan0 +$1 +\[" /tmp/co-candump.txt; }

@@ -15,7 +15,7 @@
 #     imu.csv's rows within imu.csv's span (by the frames' time_us).
 # Binaries, DBC and map in /tmp/rig-bin. Exit 0 = all good.
 cd /tmp || exit 90
-B=/tmp/rig-bin
+. /tmp/rig-bin/guest_rig.sh
 BUS=socketcan:vcan0
 RATE=2000
 TT=modbus-tcp:127.0.0.1:1502
@@ -60,10 +60,6 @@ imu_rate_hz = $RATE
 imu_timeout_s = 5
 table_poll_s = 0.02
 preflight_s = 2
-[site]
-latitude_deg = 45.0
-gravity_mps2 = 9.8
-earth_rate_dph = 15.04107
 [plan]
 name = "fd-short"
 dir = "/tmp/plans"
@@ -72,44 +68,18 @@ dwell_s = 5.5
 rate_dps = 20
 accel_dps2 = 10
 move_rate_dps = 10
-[storage]
-dir = "/tmp/runs"
-[control]
-unix = "/tmp/rigd.sock"
 EOT
-$B/rigd --config /tmp/rigd.toml >/tmp/rigd.log 2>&1 &
-rigd=$!
-i=0
-while [ $i -lt 300 ]; do
-  $B/rigctl --socket /tmp/rigd.sock status 2>/dev/null | grep -q "rig ready" && break
-  sleep 0.2
-  i=$((i + 1))
-done
-start=$(date +%s)
-timeout 300 $B/rigctl --socket /tmp/rigd.sock start --watch >/tmp/watch.txt 2>&1
-rc=$?
-echo "RIG-IMU-FD plan: rigctl rc=$rc after $(($(date +%s) - start)) s"
+rigd_common_sections >>/tmp/rigd.toml
+start_rigd
+run_plan RIG-IMU-FD 300
 $B/rigctl --socket /tmp/rigd.sock --json status >/tmp/status.json 2>&1
-kill $rigd 2>/dev/null
-wait $rigd
-kill $emu 2>/dev/null
-wait $emu
-sleep 0.3
-kill $dump 2>/dev/null
-wait $dump
+stop_rig
 
 fail() {
   echo "FAIL: $1"
   [ $rc -eq 0 ] && rc=$2
 }
-echo "---- rigctl watch (tail)"
-tr '\r' '\n' </tmp/watch.txt | tail -3
-echo "---- rigd log (head, tail)"
-head -5 /tmp/rigd.log
-tail -8 /tmp/rigd.log
-echo "---- emulator log"
-cat /tmp/emu.log
-[ $rc -eq 0 ] && ! grep -q "completed" /tmp/watch.txt && fail "rigctl exited 0 without \"completed\"" 5
+report_run
 
 run=$(ls -d /tmp/runs/*/ 2>/dev/null | tail -1)
 run=${run%/}

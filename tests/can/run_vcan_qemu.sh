@@ -161,7 +161,8 @@ chmod +x "$ROOT/guest-test.sh"
 if [ "$MODE" != vcan ]; then
   cp "$GUEST_SCRIPT" "$ROOT/guest-test.sh"
   mkdir -p "$ROOT/rig-bin"
-  cp "$BIN_DIR/rigsim" "$BIN_DIR/rigd" "$BIN_DIR/rigctl" "$ROOT/rig-bin/" || skip "cannot copy rig binaries"
+  cp "$BIN_DIR/rigsim" "$BIN_DIR/rigd" "$BIN_DIR/rigctl" "$HERE/guest_rig.sh" "$ROOT/rig-bin/" ||
+    skip "cannot copy rig binaries"
 fi
 # The CAN FD layout's DBC and map travel with the binaries (a checkout in
 # /tmp is hidden by the guest's tmpfs).
