@@ -34,8 +34,9 @@ inner_deg = 0
   repeat = 2
 EOT
 
-# An 8 MiB receive buffer: with the default one (some 600 FD frames, 0.3 s
-# at 2 kHz) candump loses frames whenever the guest holds it back.
+# An 8 MiB receive buffer: with the default one (208 KiB, a fraction of a
+# second at 2 kHz) candump lost frames whenever the guest held it back (608
+# in a row in one run).
 timeout 600 candump -t z -r 8388608 vcan0 >/tmp/fd-candump.txt 2>&1 &
 dump=$!
 sleep 0.5
