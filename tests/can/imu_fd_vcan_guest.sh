@@ -99,6 +99,9 @@ st_bad=$(echo "$st" | sed -n 's/.*"bad": *\([0-9]*\).*/\1/p' | head -1)
 echo "RIG-IMU-FD rigd: outcome.json stream samples ${oc_samples:-?} gaps ${oc_gaps:-?}; status gaps ${st_gaps:-?} lost ${st_lost:-?} bad ${st_bad:-?}"
 echo "---- outcome.json stream"
 grep -A6 '"stream"' "$run/outcome.json"
+# rigd got its 4 MiB receive buffer (no link warning at start).
+! grep -q "receive buffer" /tmp/rigd.log ||
+  fail "rigd: $(grep -m1 'receive buffer' /tmp/rigd.log)" 7
 [ "${oc_gaps:-x}" = 0 ] || fail "outcome.json: stream gaps ${oc_gaps:-missing}, want 0" 7
 [ "${st_gaps:-x}" = 0 ] && [ "${st_lost:-x}" = 0 ] && [ "${st_bad:-x}" = 0 ] ||
   fail "rigd status: gaps ${st_gaps:-?} lost ${st_lost:-?} bad ${st_bad:-?}, want 0 0 0" 7

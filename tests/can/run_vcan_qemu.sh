@@ -219,11 +219,12 @@ chroot /host /bin/ip -details link show vcan0
 # A guest vCPU held back by the host must not cost frames: the receive
 # backlog (netdev_max_backlog, 1000 frames = 0.5 s at 2 kHz) made deep.
 echo 100000 >/proc/sys/net/core/netdev_max_backlog || echo "cannot raise netdev_max_backlog"
-# rigd asks for a 4 MiB CAN receive buffer (drivers/src/can_socketcan.cpp);
-# the kernel caps it at rmem_max (208 KiB by default, a fraction of a
-# second of FD frames at 2 kHz: a starved guest's catch-up burst cost rigd
-# 2649 samples while candump -r, which forces its buffer as root, lost none).
-echo 4194304 >/proc/sys/net/core/rmem_max || echo "cannot raise rmem_max"
+# rmem_max stays at the kernel's default (208 KiB, ~0.1 s of FD frames at
+# 2 kHz): rigd forces its 4 MiB CAN receive buffer (SO_RCVBUFFORCE, root
+# here; drivers/src/can_socketcan.cpp) and would warn otherwise, which
+# --imu-fd-hil checks. With SO_RCVBUF alone, a starved guest's catch-up
+# burst cost rigd 2649 samples while candump -r lost none.
+echo "net.core.rmem_max $(cat /proc/sys/net/core/rmem_max)"
 # Loopback, for a turntable emulated over TCP in the guest (--imu-fd-hil).
 chroot /host /bin/ip link set up lo || ip link set up lo || { echo "cannot set lo up"; result 92; }
 chroot /host /bin/sh /tmp/guest-test.sh
