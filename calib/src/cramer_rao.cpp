@@ -18,15 +18,17 @@ NoiseDensities one_second_average_densities(double accel_mps2, double gyro_radps
 
 CramerRaoBound cramer_rao_bound(const Run& nominal, const NoiseDensities& q,
                                 const KalmanPassOptions& opt) {
-  const ParamVec prior = kalman_default_prior_sigma();
-  const KalmanPass pass = kalman_pass(nominal, Compensator{}, q, prior, opt);
-  const Observability o = observability_of(pass.P, prior);
+  const TermVec prior_all = kalman_default_prior_sigma();  // the core terms
+  const KalmanPass pass = kalman_pass(nominal, Compensator{}, q, prior_all, opt);
+  const Observability o = observability_of(pass.P, prior_all);
   if (o.rank < kNumParams)
     throw InputError("the plan leaves " + join_names(o.unobservable, param_names()) +
                      " unobservable (rank " + std::to_string(o.rank) + " of 21)");
   // Fisher information = P^-1 - prior^-1, computed prior-whitened.
+  const ParamVec prior = prior_all.head<kNumParams>();
   const ParamVec inv = prior.cwiseInverse();
-  const ParamMat M = inv.asDiagonal() * pass.P * inv.asDiagonal();
+  const ParamMat M =
+      inv.asDiagonal() * pass.P.topLeftCorner<kNumParams, kNumParams>() * inv.asDiagonal();
   const ParamMat info_w = M.inverse() - ParamMat::Identity();
   CramerRaoBound b;
   b.covariance = prior.asDiagonal() * info_w.inverse() * prior.asDiagonal();

@@ -6,7 +6,6 @@
 #include <string>
 
 #include "rig/calib/alignment.h"
-#include "rig/calib/error_jacobian.h"
 #include "rig/calib/navigator.h"
 #include "rig/calib/step_observation.h"
 
@@ -14,8 +13,8 @@ namespace rig {
 
 namespace {
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Mat6xK = Eigen::Matrix<double, 6, kNumParams>;
-using Mat3xK = Eigen::Matrix<double, 3, kNumParams>;
+using Mat6xK = Eigen::Matrix<double, 6, kNumTerms>;
+using Mat3xK = Eigen::Matrix<double, 3, kNumTerms>;
 
 /// Index of the step a time belongs to: the first whose dwell ends at or
 /// after t (the moves between steps count to the step they lead to).
@@ -33,8 +32,8 @@ class StepLocator {
 };
 }  // namespace
 
-ParamVec kalman_default_prior_sigma() {
-  ParamVec s;
+TermVec kalman_default_prior_sigma(const TermSet& terms) {
+  TermVec s = TermVec::Zero();
   for (int i = 0; i < kNumParams; ++i) {
     switch (param_kind(i)) {
       case ParamKind::scale_factor:
@@ -51,17 +50,40 @@ ParamVec kalman_default_prior_sigma() {
         break;
     }
   }
+  for (int i = kNumParams; i < kNumTerms; ++i) {
+    if (!terms.contains(i)) continue;
+    switch (term_group(i)) {
+      case TermGroup::Ka2:
+        s[i] = 1000 * kMicroGPerG2;
+        break;
+      case TermGroup::lever:
+        s[i] = 0.1;
+        break;
+      case TermGroup::tGA:
+        s[i] = 10e-3;
+        break;
+      case TermGroup::gsens:
+        s[i] = 1000 * kDegPerHourPerG;
+        break;
+      case TermGroup::core:
+        break;
+    }
+  }
   return s;
 }
 
 KalmanBlockModel kalman_block_model(const Mat3& C_start, const Mat3& C_end, const Vec3& w_b,
-                                    const Vec3& f_b, const Vec3& w_ie_n, double d) {
+                                    const Vec3& f_b, const Vec3& w_ie_n, double d,
+                                    const Vec3& wdot_b, const Vec3& fdot_b) {
   const Mat3 C_mid = 0.5 * (C_start + C_end);
   const Mat3 C_third = (2.0 * C_start + C_end) / 3.0;
   const Mat3 I3 = Mat3::Identity();
   const Mat3 W = skew(w_ie_n);
   const Mat3 F = skew(C_mid * f_b);
-  const Mat6x21 J = error_jacobian(w_b, f_b);
+  Mat6xT J = term_jacobian(w_b, wdot_b, f_b, fdot_b);
+  // Ka2 over the block: the mean of f_i^2 for f linear in time is the
+  // square of the mean plus (d fdot_i)^2 / 12 (the rest is 2nd order).
+  for (int i = 0; i < 3; ++i) J(3 + i, Ka2x + i) += d * d * fdot_b[i] * fdot_b[i] / 12.0;
   const Mat3xK CJg = C_mid * J.topRows<3>();
   KalmanBlockModel m;
   m.A.setZero();
@@ -69,13 +91,21 @@ KalmanBlockModel kalman_block_model(const Mat3& C_start, const Mat3& C_end, cons
   m.A.bottomLeftCorner<3, 3>() = d * F * (I3 - 0.5 * d * W);
   m.A.bottomRightCorner<3, 3>() = I3 - 2.0 * d * W;
   m.B.topRows<3>() = -d * CJg;
+  // The gyro rows at a third of the block, as C' (g-sensitivity: the
+  // force there is f_b - d fdot_b / 6; the core rows do not depend on f).
+  const Mat6xT J_third = term_jacobian(w_b, wdot_b, f_b - d / 6.0 * fdot_b, fdot_b);
   m.B.bottomRows<3>() =
-      d * (C_mid * J.bottomRows<3>()) - 0.5 * d * d * F * (C_third * J.topRows<3>());
+      d * (C_mid * J.bottomRows<3>()) - 0.5 * d * d * F * (C_third * J_third.topRows<3>());
+  // Ka2's column changes most over the block (2 f_i fdot_i): the integral
+  // of C(t) J(t) for both linear in time adds (C1 - C0) dJ / 12.
+  for (int i = 0; i < 3; ++i)
+    m.B.block<3, 1>(3, Ka2x + i) +=
+        d * (C_end - C_start).col(i) * (2.0 * f_b[i] * fdot_b[i] * d) / 12.0;
   return m;
 }
 
 KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
-                       const ParamVec& prior_sigma, const KalmanPassOptions& opt) {
+                       const TermVec& prior_sigma, const KalmanPassOptions& opt) {
   if (run.steps.empty()) throw InputError("steps.csv: no steps; nothing to calibrate");
   const Site& site = run.info.site;
   const double t_first = first_prev_t(run);
@@ -106,8 +136,8 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
       1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps;
   Pxx = Pxx.cwiseAbs2().eval();
   Mat6xK Pxk = Mat6xK::Zero();
-  ParamMat Pkk = ParamMat::Identity();
-  ParamVec xk = ParamVec::Zero();  // scaled dk estimate
+  TermMat Pkk = TermMat::Identity();
+  TermVec xk = TermVec::Zero();  // scaled dk estimate (stays 0 for terms left out)
   const auto S0 = prior_sigma.asDiagonal();
   const double R = opt.velocity_sigma_mps * opt.velocity_sigma_mps;
   const Vec3 w_ie_n = site.w_ie_n();
@@ -127,11 +157,18 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
   Vec3 blk_th = Vec3::Zero(), blk_dv = Vec3::Zero();
   double blk_dt = 0;
   Mat3 C_start = nav.C_bn();
+  // Rate of the last sample interval of the previous block (for wdot).
+  Vec3 w_last_prev = Vec3::Zero();
+  bool have_w_last = false;
   for (size_t i = all.begin; i < all.end; ++i) {
     const ImuSample& s = run.imu[i];
     const double dt = s.t_s - prev_t(i);
     const Vec3 th = comp.dtheta(s.dtheta_b, dt), dv = comp.dv(s.dv_b, dt);
     nav.update(th, dv, dt);
+    if (!have_w_last && dt > 0) {
+      w_last_prev = th / dt;
+      have_w_last = true;
+    }
     blk_th += th;
     blk_dv += dv;
     blk_dt += dt;
@@ -142,8 +179,13 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     // Propagate over the block.
     const Mat3 C_end = nav.C_bn();
     const Mat3 C_mid = 0.5 * (C_start + C_end);
+    const Vec3 w_b = blk_th / blk_dt, f_b = blk_dv / blk_dt;
+    const Vec3 w_last = dt > 0 ? Vec3(th / dt) : w_last_prev;
+    const Vec3 wdot_b = (w_last - w_last_prev) / blk_dt;
+    const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
+    w_last_prev = w_last;
     const KalmanBlockModel m =
-        kalman_block_model(C_start, C_end, blk_th / blk_dt, blk_dv / blk_dt, w_ie_n, blk_dt);
+        kalman_block_model(C_start, C_end, w_b, f_b, w_ie_n, blk_dt, wdot_b, fdot_b);
     const Mat6xK B = m.B * S0;
     const Mat6 U = m.A * Pxx + B * Pxk.transpose();
     Pxk = (m.A * Pxk + B * Pkk).eval();
@@ -190,11 +232,11 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     out.steps[step_k].mean_nis += nis;
     out.steps[step_k].updates += 1;
     ++out.updates;
-    // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (21x3).
+    // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (40x3).
     const Eigen::Matrix<double, 6, 3> Pxv = Pxx.rightCols<3>();
-    const Eigen::Matrix<double, kNumParams, 3> Pkv = Pxk.bottomRows<3>().transpose();
+    const Eigen::Matrix<double, kNumTerms, 3> Pkv = Pxk.bottomRows<3>().transpose();
     const Eigen::Matrix<double, 6, 3> Kx = Pxv * S_inv;
-    const Eigen::Matrix<double, kNumParams, 3> Kk = Pkv * S_inv;
+    const Eigen::Matrix<double, kNumTerms, 3> Kk = Pkv * S_inv;
     const Eigen::Matrix<double, 6, 1> x_post = x_nav + Kx * nu;
     xk += Kk * nu;
     Pxx -= Kx * Pxv.transpose();

@@ -25,43 +25,73 @@ constexpr double kFirstPassMinGyroDensity = 1e-3 * kDegPerHour * 1e-3 * kDegPerH
 constexpr double kFirstPassMinAccelDensity = 1.0 * kMicroG * 1.0 * kMicroG;
 }  // namespace
 
-Observability observability_of(const ParamMat& P, const ParamVec& prior_sigma) {
+Observability observability_of(const TermMat& P, const TermVec& prior_sigma) {
   Observability o;
-  const ParamVec inv = prior_sigma.cwiseInverse();
-  // M = S0^-1 P S0^-1: 1 for a direction the data say nothing about.
-  ParamMat M = inv.asDiagonal() * P * inv.asDiagonal();
+  std::vector<int> in_state;
+  for (int i = 0; i < kNumTerms; ++i)
+    if (prior_sigma[i] > 0) in_state.push_back(i);
+  const int n = static_cast<int>(in_state.size());
+  // M = S0^-1 P S0^-1 over the terms in the state: 1 for a direction the
+  // data say nothing about.
+  Eigen::MatrixXd M(n, n);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b)
+      M(a, b) = P(in_state[a], in_state[b]) / (prior_sigma[in_state[a]] * prior_sigma[in_state[b]]);
   M = (0.5 * (M + M.transpose())).eval();
-  const Eigen::SelfAdjointEigenSolver<ParamMat> es(M);
-  const ParamVec& mu = es.eigenvalues();  // ascending
-  for (int j = 0; j < kNumParams; ++j) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
+  const Eigen::VectorXd& mu = es.eigenvalues();  // ascending
+  for (int j = 0; j < n; ++j) {
     if (mu[j] < 0.1) {
       ++o.rank;
       continue;
     }
-    for (int i = 0; i < kNumParams; ++i)
-      if (std::abs(es.eigenvectors()(i, j)) > 0.1 &&
-          std::find(o.unobservable.begin(), o.unobservable.end(), i) == o.unobservable.end())
-        o.unobservable.push_back(i);
+    for (int a = 0; a < n; ++a)
+      if (std::abs(es.eigenvectors()(a, j)) > 0.1 &&
+          std::find(o.unobservable.begin(), o.unobservable.end(), in_state[a]) ==
+              o.unobservable.end())
+        o.unobservable.push_back(in_state[a]);
   }
   std::sort(o.unobservable.begin(), o.unobservable.end());
-  if (o.rank < kNumParams) {
+  if (o.rank < n) {
     o.condition = INFINITY;
     return o;
   }
   // Information (prior-whitened), column-normalised: its eigenvalues are
   // the squared singular values of a column-normalised observation matrix.
-  ParamMat info = M.inverse() - ParamMat::Identity();
-  const ParamVec d = info.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  Eigen::MatrixXd info = M.inverse() - Eigen::MatrixXd::Identity(n, n);
+  const Eigen::VectorXd d = info.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
   info = (d.asDiagonal() * info * d.asDiagonal()).eval();
-  const Eigen::SelfAdjointEigenSolver<ParamMat> ei(0.5 * (info + info.transpose()));
-  const double lo = ei.eigenvalues()[0], hi = ei.eigenvalues()[kNumParams - 1];
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ei(0.5 * (info + info.transpose()));
+  const double lo = ei.eigenvalues()[0], hi = ei.eigenvalues()[n - 1];
   o.condition = lo > 0 ? std::sqrt(hi / lo) : INFINITY;
   return o;
 }
 
+TermSet kalman_supported_terms() {
+  return TermSet().with(TermGroup::Ka2).with(TermGroup::gsens);
+}
+
+void require_kalman_terms(const TermSet& terms) {
+  const TermSet supported = kalman_supported_terms();
+  std::vector<int> refused;
+  for (int i : terms.indices())
+    if (!supported.contains(i)) refused.push_back(i);
+  if (!refused.empty())
+    throw InputError(
+        "the Kalman method does not estimate " +
+        join_names(refused, std::vector<std::string>(kTermNames.begin(), kTermNames.end())) +
+        " yet (term set " + terms.str() + "; it estimates " + supported.str() +
+        "); leave them out of --terms or use --method systematic with --fix");
+}
+
 KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
+  require_kalman_terms(opt.terms);
   KalmanResult res;
-  res.estimate = opt.initial;
+  res.terms = opt.terms;
+  res.estimated = opt.terms.indices();
+  const std::vector<std::string> all_names(kTermNames.begin(), kTermNames.end());
+  const int m = static_cast<int>(res.estimated.size());
+  ExtendedErrors est(opt.initial);
   res.q = opt.q;
   if (res.q.q_gyro.isZero() && res.q.q_accel.isZero()) {
     StepOptions so;
@@ -70,8 +100,20 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
   }
   res.q.q_gyro = res.q.q_gyro.cwiseMax(kMinGyroDensity);
   res.q.q_accel = res.q.q_accel.cwiseMax(kMinAccelDensity);
+  // Beyond the core the samples are compensated as a stream (the feedback
+  // of every term): a copy of the run, refilled per pass. The core alone
+  // is compensated per sample inside the pass, as before.
+  const bool stream = !opt.terms.is_core();
+  Run work;
+  if (stream) {
+    work.info = run.info;
+    work.table = run.table;
+    work.steps = run.steps;
+  }
 
-  ParamVec prior = opt.prior_sigma;
+  TermVec prior = TermVec::Zero();
+  for (int i : res.estimated) prior[i] = opt.prior_sigma[i];
+  const TermVec first_prior = prior;
   std::optional<KalmanDivergence> last_divergence;
   for (int it = 1; it <= std::max(1, opt.max_iterations); ++it) {
     const KalmanPassOptions& po = opt.pass;
@@ -80,19 +122,30 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
       q.q_gyro = q.q_gyro.cwiseMax(kFirstPassMinGyroDensity);
       q.q_accel = q.q_accel.cwiseMax(kFirstPassMinAccelDensity);
     }
-    const KalmanPass pass = kalman_pass(run, Compensator(res.estimate), q, prior, po);
+    Compensator comp(est.core());
+    if (stream) {
+      work.imu = run.imu;
+      compensate_samples(est, first_prev_t(run), work.imu);
+      comp = Compensator();
+    }
+    const KalmanPass pass = kalman_pass(stream ? work : run, comp, q, prior, po);
     res.observability = observability_of(pass.P, prior);
-    if (res.observability.rank < kNumParams)
-      throw InputError("the run leaves " +
-                       join_names(res.observability.unobservable, param_names()) +
-                       " unobservable (rank " + std::to_string(res.observability.rank) +
-                       " of 21 for the Kalman filter); add rotations that excite them or fix "
-                       "them from another source");
+    if (res.observability.rank < m)
+      throw InputError("the run leaves " + join_names(res.observability.unobservable, all_names) +
+                       " unobservable (rank " + std::to_string(res.observability.rank) + " of " +
+                       std::to_string(m) + " for the Kalman filter, term set " + opt.terms.str() +
+                       "); add rotations that excite them or fix them from another source");
     res.noise_model_factor = std::sqrt(pass.mean_nis);
     const double scale = std::max(1.0, res.noise_model_factor);
-    res.covariance = scale * scale * pass.P;
-    res.sigma = res.covariance.diagonal().cwiseSqrt();
-    res.estimate.k += pass.dk;
+    const TermMat cov = scale * scale * pass.P;
+    res.sigma_all = cov.diagonal().cwiseSqrt();
+    res.covariance_estimated.resize(m, m);
+    for (int a = 0; a < m; ++a)
+      for (int b = 0; b < m; ++b)
+        res.covariance_estimated(a, b) = cov(res.estimated[a], res.estimated[b]);
+    res.covariance = cov.topLeftCorner<kNumParams, kNumParams>();
+    res.sigma = res.sigma_all.head<kNumParams>();
+    est.k += pass.dk;
     res.iterations = it;
     res.updates = pass.updates;
     res.steps = pass.steps;
@@ -103,11 +156,12 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
     last_divergence = pass.divergence;
     double worst = 0;
     bool small = true;
-    for (int i = 0; i < kNumParams; ++i) {
-      const double floor = 1e-4 * param_unit_si(i);  // numerical floor for noise-free runs
-      const double sig = std::max(res.sigma[i], floor);
+    for (int i : res.estimated) {
+      const double floor = 1e-4 * term_unit_si(i);  // numerical floor for noise-free runs
+      const double sig = std::max(res.sigma_all[i], floor);
       worst = std::max(worst, std::abs(pass.dk[i]) / sig);
-      if (std::abs(pass.dk[i]) > std::max(opt.tolerance_sigma * res.sigma[i], floor)) small = false;
+      if (std::abs(pass.dk[i]) > std::max(opt.tolerance_sigma * res.sigma_all[i], floor))
+        small = false;
     }
     res.update_over_sigma.push_back(worst);
     if (opt.progress) opt.progress(it, worst);
@@ -115,10 +169,12 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
       res.converged = true;
       break;
     }
-    for (int i = 0; i < kNumParams; ++i)
-      prior[i] = std::min(opt.prior_sigma[i],
-                          std::max(opt.later_prior_sigmas * res.sigma[i], 1e-2 * param_unit_si(i)));
+    for (int i : res.estimated)
+      prior[i] = std::min(first_prior[i], std::max(opt.later_prior_sigmas * res.sigma_all[i],
+                                                   1e-2 * term_unit_si(i)));
   }
+  res.estimate_all = est;
+  res.estimate = est.core();
   if (last_divergence) throw InputError(last_divergence->what);
   return res;
 }
@@ -128,6 +184,10 @@ std::string kalman_summary_json(const KalmanResult& r) {
   extra["iterations"] = r.iterations;
   extra["converged"] = r.converged;
   extra["rank"] = r.observability.rank;
+  extra["terms"] = r.terms.str();
+  nlohmann::json est = nlohmann::json::array();
+  for (int i : r.estimated) est.push_back(std::string(kTermNames[i]));
+  extra["estimated"] = est;
   extra["condition"] = r.observability.condition;
   extra["noise_model_factor"] = r.noise_model_factor;
   extra["updates_per_pass"] = r.updates;
@@ -139,6 +199,11 @@ std::string kalman_summary_json(const KalmanResult& r) {
     steps.push_back({{"step", s.step}, {"mean_nis", s.mean_nis}, {"updates", s.updates}});
   extra["innovations"] = steps;
   return extra.dump();
+}
+
+Calibration kalman_calibration(const KalmanResult& r) {
+  return term_set_calibration("kalman", r.terms, r.estimate_all, r.sigma_all, r.estimated,
+                              r.covariance_estimated);
 }
 
 }  // namespace rig

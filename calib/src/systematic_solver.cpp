@@ -229,18 +229,26 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
   return res;
 }
 
-Calibration systematic_calibration(const SystematicResult& r, const std::string& method) {
+Calibration term_set_calibration(const std::string& method, const TermSet& terms,
+                                 const ExtendedErrors& estimate_all, const TermVec& sigma_all,
+                                 const std::vector<int>& estimated,
+                                 const Eigen::MatrixXd& covariance_estimated) {
   Calibration c;
   c.method = method;
-  c.parameters = r.estimate;
-  c.sigma = r.sigma;
+  c.parameters = estimate_all.core();
+  c.sigma = sigma_all.head<kNumParams>();
   c.has_sigma = true;
-  c.terms = r.terms;
-  c.extended.tail<kNumTerms - kNumParams>() = r.estimate_all.k.tail<kNumTerms - kNumParams>();
-  c.extended_sigma.tail<kNumTerms - kNumParams>() = r.sigma_all.tail<kNumTerms - kNumParams>();
-  for (int i : r.estimated) c.covariance_names.emplace_back(kTermNames[i]);
-  c.covariance = r.covariance_estimated;
+  c.terms = terms;
+  c.extended.tail<kNumTerms - kNumParams>() = estimate_all.k.tail<kNumTerms - kNumParams>();
+  c.extended_sigma.tail<kNumTerms - kNumParams>() = sigma_all.tail<kNumTerms - kNumParams>();
+  for (int i : estimated) c.covariance_names.emplace_back(kTermNames[i]);
+  c.covariance = covariance_estimated;
   return c;
+}
+
+Calibration systematic_calibration(const SystematicResult& r, const std::string& method) {
+  return term_set_calibration(method, r.terms, r.estimate_all, r.sigma_all, r.estimated,
+                              r.covariance_estimated);
 }
 
 std::string systematic_summary_json(const SystematicResult& r) {

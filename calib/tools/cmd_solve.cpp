@@ -49,10 +49,15 @@ int cmd_solve(const SolveArgs& a) {
   const rig::TermSet terms = rig::TermSet::parse(a.terms, "--terms");
   std::vector<rig::FixedTerm> fixed;
   for (const std::string& f : a.fix) fixed.push_back(rig::parse_fixed_term(f, "--fix"));
-  if (a.method != "systematic" && (!terms.is_core() || !fixed.empty()))
+  if (a.method == "separated" && (!terms.is_core() || !fixed.empty()))
     throw rig::InputError("--method " + a.method +
                           " solves the 21 core terms only; leave out --terms/--fix or use "
                           "--method systematic");
+  if (a.method == "kalman" && !fixed.empty())
+    throw rig::InputError(
+        "--method kalman does not take --fix yet; leave it out or use "
+        "--method systematic");
+  if (a.method == "kalman") rig::require_kalman_terms(terms);
   std::optional<rig::TermVec> truth;
   if (!a.truth.empty()) truth = rig::read_calibration(a.truth).all_errors().k;
   const auto t0 = Clock::now();
@@ -124,6 +129,7 @@ int cmd_solve(const SolveArgs& a) {
     rig::KalmanSolveOptions opt;
     opt.max_iterations = a.iterations;
     opt.threads = a.threads;
+    opt.terms = terms;
     if (!a.quiet)
       opt.progress = [](int it, double worst) {
         std::fprintf(stderr, "rigcal: pass %d: largest update %.3g sigma\n", it, worst);
@@ -131,8 +137,7 @@ int cmd_solve(const SolveArgs& a) {
     const auto t1 = Clock::now();
     const rig::KalmanResult r = rig::solve_kalman(run, opt);
     const double t_solve = seconds_since(t1);
-    cal.parameters = r.estimate;
-    cal.sigma = r.sigma;
+    cal = rig::kalman_calibration(r);
     extra.update(nlohmann::json::parse(rig::kalman_summary_json(r)));
     if (!r.converged)
       problems.push_back("the Kalman filter's feedback iterations did not converge in " +
@@ -193,7 +198,7 @@ Command add_solve_command(CLI::App& app) {
       ->check(CLI::Range(1, 50));
   solve->add_option("--terms", a->terms,
                     "term set to estimate: core, Ka2, lever, tGA, gsens, all joined with + "
-                    "(e.g. core+Ka2; systematic only)");
+                    "(e.g. core+Ka2; systematic; kalman: core, Ka2, gsens)");
   solve->add_option("--fix", a->fix,
                     "NAME=VALUE (SI): pin a term instead of estimating it; repeatable "
                     "(e.g. --fix tGA=0.0005)");

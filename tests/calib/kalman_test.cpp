@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <filesystem>
 #include <random>
 
 #include "emulated_runs.h"
@@ -20,6 +21,35 @@ namespace {
 
 using rig::test::emulate;
 using rig::test::short_paper;
+namespace fs = std::filesystem;
+
+/// The short paper plan without noise or stop errors, with the
+/// navgrade-extended Ka2 and (gsens) a g-sensitivity of a few deg/h/g on
+/// every gyro axis (a MEMS-class term, far above the core gyro biases).
+sim::Scenario noise_free_extended(bool gsens) {
+  sim::Scenario s = short_paper();
+  s.noise = sim::ImuNoise{};
+  s.stop_error_sigma_rad = 0;
+  s.extended[Ka2x] = 20 * kMicroGPerG2;
+  s.extended[Ka2y] = -15 * kMicroGPerG2;
+  s.extended[Ka2z] = 25 * kMicroGPerG2;
+  if (gsens) {
+    const double g[9] = {3.0, -1.5, 0.8, 1.2, -4.0, 2.0, -0.6, 2.5, 5.0};
+    for (int j = 0; j < 9; ++j) s.extended[Ggxx + j] = g[j] * kDegPerHourPerG;
+  }
+  return s;
+}
+
+/// Every estimated term of `r` against the truth of `s`: the core within
+/// the solver issue's noise-free figures, the others to 1e-3 of their value.
+void expect_noise_free_recovery(const KalmanResult& r, const sim::Scenario& s) {
+  const TermVec truth = s.true_errors().k;
+  for (int i : r.estimated) {
+    const double tol =
+        i < kNumParams ? rig::test::noise_free_tolerance(i) : 1e-3 * std::abs(truth[i]);
+    EXPECT_NEAR(r.estimate_all.k[i], truth[i], tol) << kTermNames[i];
+  }
+}
 
 // Navigates one block of exact increments of a turn about `axis_b` at
 // `rate` from C0 with errors `k` in the sensor, from attitude error phi0
@@ -33,29 +63,60 @@ struct BlockCase {
   double rate_hz = 200, d_s = 0.1;
 };
 
+/// The sensor's output over [t0, t0 + dt] for the turn of `c` (error-free
+/// parts, midpoint rule on 16 sub-steps): dtheta and dv at the table
+/// centre over the gyro interval, and over the accelerometer interval
+/// (lagging by tGA) the force at each accelerometer and its square.
+struct BlockIncrements {
+  Vec3 th = Vec3::Zero(), dv = Vec3::Zero(), f2 = Vec3::Zero();
+  Mat3 dv_at_accel = Mat3::Zero();
+};
+BlockIncrements block_increments(const BlockCase& c, const ExtendedErrors& err, double t0,
+                                 double dt) {
+  const Vec3 g_up(0, 0, c.site.gravity_mps2);
+  auto C_at = [&](double t) {
+    return Mat3(c.C0 * Eigen::AngleAxisd(c.rate_radps * t, c.axis_b).toRotationMatrix());
+  };
+  BlockIncrements b;
+  for (int j = 0; j < 16; ++j) {
+    const double t = t0 + (j + 0.5) / 16.0 * dt;
+    const Mat3 C = C_at(t);
+    b.th += dt / 16 * (c.rate_radps * c.axis_b + C.transpose() * c.site.w_ie_n());
+    b.dv += dt / 16 * (C.transpose() * g_up);
+    const double ta = t - err.tGA_s();
+    const Mat3 Ca = C_at(ta);
+    const Vec3 w = c.rate_radps * c.axis_b + Ca.transpose() * c.site.w_ie_n();
+    // The rate is constant in the body but for the Earth rate's share: the
+    // angular acceleration is ~1e-5 rad/s^2, its lever effect negligible.
+    for (int i = 0; i < 3; ++i) {
+      const Vec3 f =
+          specific_force_at(Ca.transpose() * g_up, w, Vec3::Zero(), err.accel_position_b(i));
+      b.dv_at_accel.col(i) += dt / 16 * f;
+      b.f2[i] += dt / 16 * f[i] * f[i];
+    }
+  }
+  return b;
+}
+
+// Navigates one block of exact increments of a turn about `axis_b` at
+// `rate` from C0 with errors `err` in the sensor (every term of the
+// extended model), from attitude error phi0 and velocity error v0; returns
+// [phi; dv] at the end against the error-free navigation.
 Eigen::Matrix<double, 6, 1> navigate_block(const BlockCase& c, const Vec3& phi0, const Vec3& v0,
-                                           const ImuErrors& err) {
+                                           const ExtendedErrors& err) {
   const int n = static_cast<int>(std::lround(c.d_s * c.rate_hz));
   const double dt = 1.0 / c.rate_hz;
-  const ErrorApplier apply(err);
+  const ExtendedErrorApplier apply(err);
   NavigatorConfig cfg;
   cfg.site = c.site;
   Navigator truth(cfg), nav(cfg);
   truth.start(c.C0);
   nav.start((Mat3::Identity() - skew(phi0)) * c.C0, v0);
-  const Vec3 g_up(0, 0, c.site.gravity_mps2);
   for (int k = 0; k < n; ++k) {
-    // Midpoint-rule increments on 16 sub-steps (exact enough: both
-    // navigations see the same increments, only the errors differ).
-    Vec3 th = Vec3::Zero(), dv = Vec3::Zero();
-    for (int j = 0; j < 16; ++j) {
-      const double t = (k + (j + 0.5) / 16.0) * dt;
-      const Mat3 C = c.C0 * Eigen::AngleAxisd(c.rate_radps * t, c.axis_b).toRotationMatrix();
-      th += dt / 16 * (c.rate_radps * c.axis_b + C.transpose() * c.site.w_ie_n());
-      dv += dt / 16 * (C.transpose() * g_up);
-    }
-    truth.update(th, dv, dt);
-    nav.update(apply.dtheta(th, dt), apply.dv(dv, dt), dt);
+    // Both navigations see the same increments, only the errors differ.
+    const BlockIncrements b = block_increments(c, err, k * dt, dt);
+    truth.update(b.th, b.dv, dt);
+    nav.update(apply.dtheta(b.th, b.dv, dt), apply.dv(b.dv_at_accel, b.f2, dt), dt);
   }
   // C_computed = (I - [phi x]) C_true.
   const Mat3 E = Mat3::Identity() - nav.C_bn() * truth.C_bn().transpose();
@@ -63,6 +124,49 @@ Eigen::Matrix<double, 6, 1> navigate_block(const BlockCase& c, const Vec3& phi0,
   Eigen::Matrix<double, 6, 1> x;
   x << phi, nav.v_n() - truth.v_n();
   return x;
+}
+
+/// A random block (attitude, axis, latitude) with the trial's rate (0, 5,
+/// 12, 20 deg/s: up to a 2-deg turn in the block, the filter's largest) and
+/// the block model from its means, fdot from the force at its ends.
+struct RandomBlock {
+  BlockCase c;
+  KalmanBlockModel m;
+};
+RandomBlock random_block(std::mt19937& rng, int trial) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  RandomBlock r;
+  BlockCase& c = r.c;
+  c.C0 =
+      Eigen::AngleAxisd(3 * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+  c.axis_b = Vec3(u(rng), u(rng), u(rng)).normalized();
+  c.rate_radps = std::array{0.0, 5.0, 12.0, 20.0}[trial] * kDeg;
+  c.site.latitude_rad = 60 * kDeg * u(rng);
+  // The model's inputs: block means and the mid-block attitude.
+  const int n = static_cast<int>(std::lround(c.d_s * c.rate_hz));
+  const Vec3 w_b = c.rate_radps * c.axis_b;  // + Earth rate (below)
+  const Vec3 g_up(0, 0, c.site.gravity_mps2);
+  Vec3 w_mean = Vec3::Zero(), f_mean = Vec3::Zero();
+  for (int j = 0; j < 64 * n; ++j) {
+    const double t = (j + 0.5) / (64.0 * n) * c.d_s;
+    const Mat3 C = c.C0 * Eigen::AngleAxisd(c.rate_radps * t, c.axis_b).toRotationMatrix();
+    w_mean += (w_b + C.transpose() * c.site.w_ie_n()) / (64.0 * n);
+    f_mean += C.transpose() * g_up / (64.0 * n);
+  }
+  const Mat3 C1 = c.C0 * Eigen::AngleAxisd(c.rate_radps * c.d_s, c.axis_b).toRotationMatrix();
+  const Vec3 fdot = (C1.transpose() * g_up - c.C0.transpose() * g_up) / c.d_s;
+  r.m = kalman_block_model(c.C0, C1, w_mean, f_mean, c.site.w_ie_n(), c.d_s, Vec3::Zero(), fdot);
+  return r;
+}
+
+/// Central difference of navigate_block in term j with step h.
+Eigen::Matrix<double, 6, 1> numerical_b_column(const BlockCase& c, int j, double h) {
+  ExtendedErrors ep, em;
+  ep.k[j] = h;
+  em.k[j] = -h;
+  return (navigate_block(c, Vec3::Zero(), Vec3::Zero(), ep) -
+          navigate_block(c, Vec3::Zero(), Vec3::Zero(), em)) /
+         (2 * h);
 }
 
 }  // namespace
@@ -73,27 +177,8 @@ Eigen::Matrix<double, 6, 1> navigate_block(const BlockCase& c, const Vec3& phi0,
 //      its norm
 TEST(Kalman, BlockModelMatchesNumericalDerivativeOfNavigator) {
   std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-1, 1);
   for (int trial = 0; trial < 4; ++trial) {
-    BlockCase c;
-    c.C0 =
-        Eigen::AngleAxisd(3 * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
-    c.axis_b = Vec3(u(rng), u(rng), u(rng)).normalized();
-    // Up to 20 deg/s: a 2-deg turn in the block, the filter's largest.
-    c.rate_radps = std::array{0.0, 5.0, 12.0, 20.0}[trial] * kDeg;
-    c.site.latitude_rad = 60 * kDeg * u(rng);
-    // The model's inputs: block means and the mid-block attitude.
-    const int n = static_cast<int>(std::lround(c.d_s * c.rate_hz));
-    const Vec3 w_b = c.rate_radps * c.axis_b;  // + Earth rate (below)
-    Vec3 w_mean = Vec3::Zero(), f_mean = Vec3::Zero();
-    for (int j = 0; j < 64 * n; ++j) {
-      const double t = (j + 0.5) / (64.0 * n) * c.d_s;
-      const Mat3 C = c.C0 * Eigen::AngleAxisd(c.rate_radps * t, c.axis_b).toRotationMatrix();
-      w_mean += (w_b + C.transpose() * c.site.w_ie_n()) / (64.0 * n);
-      f_mean += C.transpose() * Vec3(0, 0, c.site.gravity_mps2) / (64.0 * n);
-    }
-    const Mat3 C1 = c.C0 * Eigen::AngleAxisd(c.rate_radps * c.d_s, c.axis_b).toRotationMatrix();
-    const KalmanBlockModel m = kalman_block_model(c.C0, C1, w_mean, f_mean, c.site.w_ie_n(), c.d_s);
+    const auto [c, m] = random_block(rng, trial);
     const double h_phi = 1e-6, h_v = 1e-4;
     for (int j = 0; j < 6; ++j) {
       Vec3 p = Vec3::Zero(), v = Vec3::Zero();
@@ -107,13 +192,7 @@ TEST(Kalman, BlockModelMatchesNumericalDerivativeOfNavigator) {
           << m.A.col(j).transpose();
     }
     for (int j = 0; j < kNumParams; ++j) {
-      const double h = 1e-5;
-      ImuErrors ep, em;
-      ep.k[j] = h;
-      em.k[j] = -h;
-      const Eigen::Matrix<double, 6, 1> col = (navigate_block(c, Vec3::Zero(), Vec3::Zero(), ep) -
-                                               navigate_block(c, Vec3::Zero(), Vec3::Zero(), em)) /
-                                              (2 * h);
+      const Eigen::Matrix<double, 6, 1> col = numerical_b_column(c, j, 1e-5);
       const double norm = m.B.col(j).norm();
       if (norm == 0) {
         EXPECT_LT(col.norm(), 1e-9) << "trial " << trial << " " << kParamNames[j];
@@ -123,6 +202,36 @@ TEST(Kalman, BlockModelMatchesNumericalDerivativeOfNavigator) {
           << "trial " << trial << " " << kParamNames[j] << "\n"
           << col.transpose() << "\n"
           << m.B.col(j).transpose();
+    }
+  }
+}
+
+// GIVEN the same random blocks and a sensor with each extended term
+//       (Ka2, lever arms, tGA, g-sensitivity) in turn
+// THEN the block model's B column of the term (term_jacobian at the block
+//      means, fdot from the block's ends) matches central differences of
+//      the navigator to 1e-3 of its norm (the lever arms' wdot part is not
+//      exercised: the turns are at constant rate)
+TEST(Kalman, ExtendedBlockColumnsMatchNumericalDerivativeOfNavigator) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 4; ++trial) {
+    const auto [c, m] = random_block(rng, trial);
+    for (int j = kNumParams; j < kNumTerms; ++j) {
+      const TermGroup g = term_group(j);
+      const double h = g == TermGroup::Ka2     ? 1e-5
+                       : g == TermGroup::lever ? 1e-2
+                       : g == TermGroup::tGA   ? 1e-4
+                                               : 1e-5;
+      const Eigen::Matrix<double, 6, 1> col = numerical_b_column(c, j, h);
+      const double norm = m.B.col(j).norm();
+      EXPECT_LT((col - m.B.col(j)).norm(), std::max(1e-3 * norm, 1e-9))
+          << "trial " << trial << " " << kTermNames[j] << "\n"
+          << col.transpose() << "\n"
+          << m.B.col(j).transpose();
+      // Every extended term acts in a turn; Ka2 and gsens in a dwell too.
+      if (trial > 0 || g == TermGroup::Ka2 || g == TermGroup::gsens) {
+        EXPECT_GT(norm, 1e-8) << "trial " << trial << " " << kTermNames[j];
+      }
     }
   }
 }
@@ -240,4 +349,99 @@ TEST(ForeignRuns, KalmanNoisyRunWithinThreeAndAHalfSigma) {
   for (int i = 0; i < kNumParams; ++i)
     EXPECT_LT(std::abs(r.estimate.k[i] - truth.parameters.k[i]), 3.5 * r.sigma[i])
         << kParamNames[i];
+}
+
+// GIVEN a noise-free run with the navgrade-extended Ka2 (issue 14)
+// WHEN solved by the Kalman method with core+Ka2
+// THEN every core term within the noise-free figures and Ka2 to 1e-3 of
+//      its value; the calibration record names the set and its covariance;
+//      the core alone is refused by the innovation test
+TEST(Kalman, NoiseFreeRecoversKa2) {
+  const sim::Scenario s = noise_free_extended(false);
+  const rig::Run run = emulate(s, 1);
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::parse("core+Ka2");
+  const KalmanResult r = solve_kalman(run, opt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimated.size(), 24u);
+  EXPECT_EQ(r.observability.rank, 24);
+  expect_noise_free_recovery(r, s);
+  const Calibration c = kalman_calibration(r);
+  EXPECT_EQ(c.method, "kalman");
+  EXPECT_EQ(c.terms.str(), "core+Ka2");
+  EXPECT_EQ(c.covariance.rows(), 24);
+  EXPECT_EQ(c.covariance_names[23], "Ka2z");
+  EXPECT_EQ(c.extended[Ka2y], r.estimate_all.k[Ka2y]);
+  // The core alone cannot explain the run: its innovation test refuses it.
+  const std::string e = rig::test::input_error_of([&] { solve_kalman(run); });
+  EXPECT_NE(e.find("the error model lacks a term (try --terms)"), std::string::npos) << e;
+}
+
+// GIVEN a noise-free run with Ka2 and a g-sensitivity of up to 5 deg/h/g
+// WHEN solved with core+Ka2+gsens
+// THEN all 33 terms are recovered (core within the noise-free figures, the
+//      others to 1e-3 of their value)
+TEST(Kalman, NoiseFreeRecoversGSensitivity) {
+  const sim::Scenario s = noise_free_extended(true);
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::parse("core+Ka2+gsens");
+  const KalmanResult r = solve_kalman(emulate(s, 2), opt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimated.size(), 33u);
+  EXPECT_EQ(r.observability.rank, 33);
+  expect_noise_free_recovery(r, s);
+}
+
+// GIVEN the paper's noise and stop errors with the navgrade-extended Ka2
+// WHEN solved with core+Ka2 (a few seeds)
+// THEN every error of the 24 terms is within 4.5 predicted sigmas
+TEST(Kalman, NoisyKa2RunErrorsWithinPredictedSigma) {
+  sim::Scenario s = noise_free_extended(false);
+  const sim::Scenario paper = short_paper();
+  s.noise = paper.noise;
+  s.stop_error_sigma_rad = paper.stop_error_sigma_rad;
+  const TermVec truth = s.true_errors().k;
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::parse("core+Ka2");
+  for (uint64_t seed : {31u, 32u, 33u}) {
+    const KalmanResult r = solve_kalman(emulate(s, seed), opt);
+    ASSERT_TRUE(r.converged) << "seed " << seed;
+    for (int i : r.estimated)
+      EXPECT_LT(std::abs(r.estimate_all.k[i] - truth[i]), 4.5 * r.sigma_all[i])
+          << "seed " << seed << " " << kTermNames[i];
+  }
+}
+
+// GIVEN a term set with lever arms and tGA THEN solve_kalman refuses
+//       naming them (not estimated by the Kalman method yet), and
+//       `rigcal solve --method kalman` exits 2 with that message; with
+//       core+Ka2 it writes calibration.json with the set's terms
+TEST(Kalman, RefusesLeverAndTgaAndRigcalWritesKa2) {
+  sim::Scenario s = noise_free_extended(false);
+  s.timing.align_s = s.timing.dwell_s = 20;
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::parse("core+Ka2+lever+tGA");
+  const std::string e = rig::test::input_error_of([&] { solve_kalman(emulate(s, 5), opt); });
+  EXPECT_NE(e.find("does not estimate Lyx, Lyy, Lyz, Lzx, Lzy, Lzz, tGA"), std::string::npos) << e;
+  const fs::path dir = rig::test::temp_dir("kalman-terms");
+  {
+    sim::FileRunSink sink(dir);
+    sim::simulate(s, 6, sink);
+  }
+  const std::string solve =
+      std::string(RIG_BIN_DIR) + "/rigcal solve -q --method kalman " + dir.string();
+  auto r = rig::test::run_command(solve + " --terms core+tGA");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("does not estimate tGA"), std::string::npos) << r.output;
+  r = rig::test::run_command(solve + " --fix tGA=0");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  const fs::path out = dir / "calibration.json";
+  r = rig::test::run_command(solve + " --terms core+Ka2 -o " + out.string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const Calibration c = read_calibration(out);
+  EXPECT_EQ(c.method, "kalman");
+  EXPECT_EQ(c.terms.str(), "core+Ka2");
+  for (int i = Ka2x; i <= Ka2z; ++i)
+    EXPECT_NEAR(c.extended[i], s.extended[i], 0.05 * std::abs(s.extended[i])) << kTermNames[i];
+  fs::remove_all(dir);
 }

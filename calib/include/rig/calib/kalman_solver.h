@@ -3,6 +3,8 @@
 // run the filter over all samples, add its final dk — until every update is
 // below `tolerance_sigma` of its sigma. Reports the rank, condition and
 // null-space terms of the information the run carries about the terms.
+// Over a term set beyond the core the feedback compensates a copy of the
+// samples as a stream (compensate_samples, as the slope method does).
 #pragma once
 
 #include <functional>
@@ -10,6 +12,7 @@
 #include <vector>
 
 #include "rig/base/imu_errors.h"
+#include "rig/base/term_set.h"
 #include "rig/calib/kalman_filter.h"
 #include "rig/calib/noise_model.h"
 
@@ -19,8 +22,12 @@ struct KalmanSolveOptions {
   KalmanPassOptions pass;
   int max_iterations = 8;
   double tolerance_sigma = 0.05;
-  ImuErrors initial;                                    ///< starting estimate
-  ParamVec prior_sigma = kalman_default_prior_sigma();  ///< first pass's prior (SI)
+  ImuErrors initial;  ///< starting estimate of the core (the other terms start at zero)
+  /// The terms estimated: core, Ka2 and gsens (kalman_supported_terms());
+  /// lever and tGA are refused.
+  TermSet terms;
+  /// First pass's prior (SI), for the terms in `terms` (the others ignored).
+  TermVec prior_sigma = kalman_default_prior_sigma(TermSet::all());
   /// Later passes centre the prior on the last estimate with this many of
   /// its sigma (capped by prior_sigma): the data dominate it ~1e4-fold.
   double later_prior_sigmas = 100.0;
@@ -40,14 +47,26 @@ struct Observability {
 };
 
 /// From a posterior covariance P and the diagonal prior it started from
-/// (sigma, SI): information = P^-1 - prior^-1. A direction the data shrink by
-/// less than tenfold from the prior counts as unobservable.
-Observability observability_of(const ParamMat& P, const ParamVec& prior_sigma);
+/// (sigma, SI; the terms with zero prior are not in the state and not
+/// judged): information = P^-1 - prior^-1. A direction the data shrink by
+/// less than tenfold from the prior counts as unobservable; `rank` counts
+/// over the terms in the state, `unobservable` holds TermVec indices.
+Observability observability_of(const TermMat& P, const TermVec& prior_sigma);
+
+/// The term groups the Kalman method estimates today.
+TermSet kalman_supported_terms();
+/// Throws InputError naming the terms of `terms` outside them.
+void require_kalman_terms(const TermSet& terms);
 
 struct KalmanResult {
-  ImuErrors estimate;   ///< SI
-  ParamVec sigma;       ///< predicted 1-sigma, SI
-  ParamMat covariance;  ///< SI
+  ImuErrors estimate;                    ///< SI (the core part of estimate_all)
+  ParamVec sigma;                        ///< predicted 1-sigma, SI
+  ParamMat covariance;                   ///< SI, core block
+  TermSet terms;                         ///< the set solved for
+  ExtendedErrors estimate_all;           ///< every term, SI
+  TermVec sigma_all = TermVec::Zero();   ///< predicted 1-sigma of each term, SI
+  std::vector<int> estimated;            ///< TermVec indices estimated, ascending
+  Eigen::MatrixXd covariance_estimated;  ///< SI, over `estimated`
   int iterations = 0;
   bool converged = false;
   std::vector<double> update_over_sigma;  ///< per pass, max |dk_i| / sigma_i
@@ -61,11 +80,16 @@ struct KalmanResult {
   std::vector<KalmanStepNis> steps;  ///< of the last pass
 };
 
-/// Throws InputError naming the terms the run leaves unobservable, or the
-/// step where the filter diverged.
+/// Throws InputError naming the terms the run leaves unobservable, the
+/// step where the filter diverged, or the terms of the set it cannot
+/// estimate yet (outside kalman_supported_terms()).
 KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt = {});
 
 /// Diagnostics for calibration.json's extra keys (method "kalman").
 std::string kalman_summary_json(const KalmanResult& r);
+
+/// Calibration record: method "kalman", every term of the set, sigma and
+/// the covariance of the estimated terms (as systematic_calibration).
+Calibration kalman_calibration(const KalmanResult& r);
 
 }  // namespace rig

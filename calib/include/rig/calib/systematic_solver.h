@@ -87,6 +87,11 @@ void stack_observations(const std::vector<StepObservation>& steps, const std::ve
 /// Calibration record of a result: method, core parameters and sigma, the
 /// extended terms, `terms` and the covariance of the estimated terms.
 Calibration systematic_calibration(const SystematicResult& r, const std::string& method);
+/// The same from its parts (shared by the estimators over a term set).
+Calibration term_set_calibration(const std::string& method, const TermSet& terms,
+                                 const ExtendedErrors& estimate_all, const TermVec& sigma_all,
+                                 const std::vector<int>& estimated,
+                                 const Eigen::MatrixXd& covariance_estimated);
 
 /// The solve's diagnostics as a JSON object text for calibration.json's
 /// extra keys: iterations, converged, rank, condition, residual, noise model,
