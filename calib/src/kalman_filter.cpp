@@ -13,8 +13,7 @@ namespace rig {
 
 namespace {
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Mat6xK = Eigen::Matrix<double, 6, kNumTerms>;
-using Mat3xK = Eigen::Matrix<double, 3, kNumTerms>;
+using Mat3xT = Eigen::Matrix<double, 3, kNumTerms>;
 
 /// Index of the step a time belongs to: the first whose dwell ends at or
 /// after t (the moves between steps count to the step they lead to).
@@ -84,7 +83,7 @@ KalmanBlockModel kalman_block_model(const Mat3& C_start, const Mat3& C_end, cons
   // Ka2 over the block: the mean of f_i^2 for f linear in time is the
   // square of the mean plus (d fdot_i)^2 / 12 (the rest is 2nd order).
   for (int i = 0; i < 3; ++i) J(3 + i, Ka2x + i) += d * d * fdot_b[i] * fdot_b[i] / 12.0;
-  const Mat3xK CJg = C_mid * J.topRows<3>();
+  const Mat3xT CJg = C_mid * J.topRows<3>();
   KalmanBlockModel m;
   m.A.setZero();
   m.A.topLeftCorner<3, 3>() = I3 - d * W;
@@ -104,8 +103,16 @@ KalmanBlockModel kalman_block_model(const Mat3& C_start, const Mat3& C_end, cons
   return m;
 }
 
-KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
-                       const TermVec& prior_sigma, const KalmanPassOptions& opt) {
+namespace {
+/// The pass with N parameter states: the first N terms (21: the core alone,
+/// the 27-state filter; 40: every term, those with zero prior left out).
+template <int N>
+KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDensities& q,
+                         const TermVec& prior_sigma_all, const KalmanPassOptions& opt) {
+  using Mat6xK = Eigen::Matrix<double, 6, N>;
+  using MatK = Eigen::Matrix<double, N, N>;
+  using VecK = Eigen::Matrix<double, N, 1>;
+  const VecK prior_sigma = prior_sigma_all.template head<N>();
   if (run.steps.empty()) throw InputError("steps.csv: no steps; nothing to calibrate");
   const Site& site = run.info.site;
   const double t_first = first_prev_t(run);
@@ -136,8 +143,8 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
       1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps;
   Pxx = Pxx.cwiseAbs2().eval();
   Mat6xK Pxk = Mat6xK::Zero();
-  TermMat Pkk = TermMat::Identity();
-  TermVec xk = TermVec::Zero();  // scaled dk estimate (stays 0 for terms left out)
+  MatK Pkk = MatK::Identity();
+  VecK xk = VecK::Zero();  // scaled dk estimate (stays 0 for terms left out)
   const auto S0 = prior_sigma.asDiagonal();
   const double R = opt.velocity_sigma_mps * opt.velocity_sigma_mps;
   const Vec3 w_ie_n = site.w_ie_n();
@@ -186,7 +193,7 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     w_last_prev = w_last;
     const KalmanBlockModel m =
         kalman_block_model(C_start, C_end, w_b, f_b, w_ie_n, blk_dt, wdot_b, fdot_b);
-    const Mat6xK B = m.B * S0;
+    const Mat6xK B = m.B.template leftCols<N>() * S0;
     const Mat6 U = m.A * Pxx + B * Pxk.transpose();
     Pxk = (m.A * Pxk + B * Pkk).eval();
     Pxx = U * m.A.transpose() + Pxk * B.transpose();
@@ -234,9 +241,9 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     ++out.updates;
     // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (40x3).
     const Eigen::Matrix<double, 6, 3> Pxv = Pxx.rightCols<3>();
-    const Eigen::Matrix<double, kNumTerms, 3> Pkv = Pxk.bottomRows<3>().transpose();
+    const Eigen::Matrix<double, N, 3> Pkv = Pxk.template bottomRows<3>().transpose();
     const Eigen::Matrix<double, 6, 3> Kx = Pxv * S_inv;
-    const Eigen::Matrix<double, kNumTerms, 3> Kk = Pkv * S_inv;
+    const Eigen::Matrix<double, N, 3> Kk = Pkv * S_inv;
     const Eigen::Matrix<double, 6, 1> x_post = x_nav + Kx * nu;
     xk += Kk * nu;
     Pxx -= Kx * Pxv.transpose();
@@ -255,9 +262,17 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
     if (st.updates > 0) st.mean_nis /= 3.0 * st.updates;
   out.mean_nis = out.updates ? nis_sum / (3.0 * out.updates) : 0.0;
   Pkk = (0.5 * (Pkk + Pkk.transpose())).eval();
-  out.dk = S0 * xk;
-  out.P = S0 * Pkk * S0;
+  out.dk.template head<N>() = S0 * xk;
+  out.P.template topLeftCorner<N, N>() = S0 * Pkk * S0;
   return out;
+}
+}  // namespace
+
+KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
+                       const TermVec& prior_sigma, const KalmanPassOptions& opt) {
+  const bool core_only = (prior_sigma.tail<kNumTerms - kNumParams>().array() == 0.0).all();
+  return core_only ? kalman_pass_n<kNumParams>(run, comp, q, prior_sigma, opt)
+                   : kalman_pass_n<kNumTerms>(run, comp, q, prior_sigma, opt);
 }
 
 }  // namespace rig

@@ -6,8 +6,9 @@
 // State (46): x = [phi_n (3); dv_n (3); dk (40, rig/base/term_set.h)], with
 // the computed C_bn = (I - [phi x]) C_bn_true, dv_n = v_computed - v_true
 // and dk = k_true - k_compensated; a term with zero prior sigma is left out
-// (its column of B is zeroed, so it never couples: the 21 core terms alone
-// give today's 27-state filter). Over a block of d seconds (mean rate w_b,
+// (its column of B is zeroed, so it never couples). With the core alone the
+// pass runs with 21 parameter states (the 27-state filter, bit for bit as
+// before the term sets), else with all 40 (fixed sizes either way). Over a block of d seconds (mean rate w_b,
 // mean specific force f_b, attitude C0 at its start and C1 at its end, C =
 // (C0 + C1) / 2, F = [C f_b x], W = [w_ie_n x]):
 //   phi' = (I - d W) phi - d C Jg dk + w_phi
