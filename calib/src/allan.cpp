@@ -50,6 +50,10 @@ std::vector<StaticWindow> static_windows(const Run& run) {
     out.push_back({s.rotate_end_s, s.dwell_end_s});
     prev = &s;
   }
+  out.insert(out.end(), run.static_windows.begin(), run.static_windows.end());
+  std::stable_sort(out.begin(), out.end(), [](const StaticWindow& a, const StaticWindow& b) {
+    return a.start_s < b.start_s;
+  });
   return out;
 }
 
@@ -220,7 +224,7 @@ AllanResult allan_analysis(const Run& run, double min_window_s) {
   }
   r.windows = static_cast<int>(spans.size());
   if (r.windows == 0)
-    throw InputError(run.dir.string() + ": no static window (dwell or alignment) of " +
+    throw InputError(run.dir.string() + ": no static window (dwell, alignment or static.csv) of " +
                      std::to_string(static_cast<int>(min_window_s)) +
                      " s or more in steps.csv; record a run with longer dwells for the Allan "
                      "deviation");

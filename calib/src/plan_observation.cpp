@@ -141,12 +141,13 @@ class NominalRecorder {
 Run nominal_run(const Plan& plan, const PlanTiming& timing, const NominalRig& rig) {
   if (plan.step_count() == 0)
     throw InputError("plan \"" + plan.name + "\" has no rotations; give each position one");
+  const TimedPlan timed = timed_plan(plan, timing);
   Run run;
   run.info = rig.info;
-  NominalRecorder rec(rig, timing);
+  NominalRecorder rec(rig, timed.timing);
   int step = 0;
   double end_s = 0.0;
-  for (const PlanPosition& pos : plan.positions) {
+  for (const TimedPosition& pos : timed.positions) {
     rec.advance(end_s);
     for (int a = 0; a < base::kNumAxes; ++a) {
       if (!pos.angle_rad[a]) continue;
@@ -154,21 +155,25 @@ Run nominal_run(const Plan& plan, const PlanTiming& timing, const NominalRig& ri
       rec.command(
           a, rig.axes[a].soft_limited ? *pos.angle_rad[a] : cur + wrap_pi(*pos.angle_rad[a] - cur));
     }
-    const double t_ready = rec.all_in_position();
+    double t_ready = rec.all_in_position();
     rec.advance(t_ready);
-    double align_start = t_ready, t_cmd = t_ready + timing.align_s;
-    for (const PlanRotation& r : pos.rotations) {
-      const double rate = r.rate_radps > 0 ? r.rate_radps : timing.rate_radps;
-      if (rate > rig.axes[r.axis].max_rate_radps * (1 + 1e-12))
+    if (pos.static_s > 0) {
+      run.static_windows.push_back({t_ready, t_ready + pos.static_s});
+      t_ready += pos.static_s;
+    }
+    end_s = t_ready;
+    if (pos.rotations.empty()) continue;
+    double align_start = t_ready, t_cmd = t_ready + pos.align_s;
+    for (const TimedRotation& r : pos.rotations) {
+      if (r.rate_radps > rig.axes[r.axis].max_rate_radps * (1 + 1e-12))
         throw InputError("plan \"" + plan.name + "\" step " + std::to_string(step + 1) + ": rate " +
-                         std::to_string(rate / kDeg) + " deg/s exceeds the table's " +
+                         std::to_string(r.rate_radps / kDeg) + " deg/s exceeds the table's " +
                          std::to_string(rig.axes[r.axis].max_rate_radps / kDeg) +
                          " deg/s; lower it");
       rec.advance(t_cmd);
-      rec.command(r.axis, rec.target(r.axis) + r.angle_rad, rate,
-                  r.accel_radps2 > 0 ? r.accel_radps2 : timing.accel_radps2);
+      rec.command(r.axis, rec.target(r.axis) + r.angle_rad, r.rate_radps, r.accel_radps2);
       const double rotate_end = rec.all_in_position();
-      const double dwell_end = rotate_end + timing.dwell_s;
+      const double dwell_end = rotate_end + r.dwell_s;
       run.steps.push_back(StepWindow{++step, align_start, t_cmd, rotate_end, dwell_end});
       align_start = rotate_end;
       t_cmd = dwell_end;

@@ -65,21 +65,25 @@ int cmd_plan(const PlanArgs& a) {
   rig::NominalRig nominal;
   nominal.info.site.latitude_rad = a.latitude_deg * rig::kDeg;
   nominal.info.imu_rate_hz = 50;
+  // The plan's own windows and rates win over --align-s, --dwell-s, --rate-dps.
+  const rig::TimedPlan timed = rig::timed_plan(plan, timing);
   std::printf("plan %s: %d positions, %d steps (align %.0f s, dwell %.0f s, %.3g deg/s)\n",
               plan.name.c_str(), static_cast<int>(plan.positions.size()), plan.step_count(),
-              a.align_s, a.dwell_s, a.rate_dps);
+              timed.timing.align_s, timed.timing.dwell_s, timed.timing.rate_radps / rig::kDeg);
   static const char* axis_name[] = {"outer", "middle", "inner"};
   int step = 0;
-  for (size_t p = 0; p < plan.positions.size(); ++p) {
-    const auto& pos = plan.positions[p];
+  for (size_t p = 0; p < timed.positions.size(); ++p) {
+    const auto& pos = timed.positions[p];
     std::printf("  position %zu:", p + 1);
     for (int ax = 0; ax < 3; ++ax)
       if (pos.angle_rad[ax])
         std::printf(" %s %.4f deg", axis_name[ax], *pos.angle_rad[ax] / rig::kDeg);
+    if (pos.static_s > 0) std::printf("; static %.0f s", pos.static_s);
+    if (!pos.rotations.empty()) std::printf("; align %.0f s", pos.align_s);
     std::printf("\n");
     for (const auto& r : pos.rotations)
-      std::printf("    step %2d: turn %s by %+.1f deg\n", ++step, axis_name[r.axis],
-                  r.angle_rad / rig::kDeg);
+      std::printf("    step %2d: turn %s by %+.1f deg at %.3g deg/s, dwell %.0f s\n", ++step,
+                  axis_name[r.axis], r.angle_rad / rig::kDeg, r.rate_radps / rig::kDeg, r.dwell_s);
   }
   const Eigen::MatrixXd Phi = rig::plan_observation_matrix(plan, timing, nominal);
   const rig::LeastSquaresResult ls =

@@ -20,6 +20,16 @@ double wrap_2pi(double a) {
 Vec3 f_before_rotation(const MiddleInner& s) {
   return Vec3(-std::sin(s.beta_rad), 0.0, std::cos(s.beta_rad));
 }
+/// A static window key (s): (0, kMaxPlanWindowS].
+std::optional<double> window(TomlSection& t, const std::string& key) {
+  return t.number_in(key, 0.0, kMaxPlanWindowS, "s (a window of at most a day)", false);
+}
+/// A plan-wide rate or acceleration key, in deg/s (deg/s^2), as rad/s (rad/s^2).
+std::optional<double> rate(TomlSection& t, const std::string& key, const std::string& unit) {
+  auto v = t.number_in(key, kMinPlanRateRadps / kDeg, 1000.0, unit);
+  if (v) *v *= kDeg;
+  return v;
+}
 }  // namespace
 
 std::array<Vec3, 4> tetrahedron_vertices() {
@@ -83,7 +93,7 @@ Plan equal_interval_plan() {
   for (const MiddleInner& s : equal_interval_angles()) {
     PlanPosition p;
     p.angle_rad = {0.0, s.alpha_rad, s.beta_rad};
-    p.rotations.assign(4, PlanRotation{base::Axis::outer, 0.5 * kPi, 0.0, 0.0});
+    p.rotations.assign(4, PlanRotation{base::Axis::outer, 0.5 * kPi, 0.0, 0.0, std::nullopt});
     plan.positions.push_back(p);
   }
   return plan;
@@ -94,6 +104,12 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
   TomlSection top(root, file, "");
   Plan plan;
   plan.name = top.string("name").value_or("user plan");
+  PlanDefaults& d = plan.defaults;
+  d.align_s = window(top, "align_s");
+  d.dwell_s = window(top, "dwell_s");
+  d.settle_s = top.number_in("settle_s", 0.0, kMaxPlanWindowS, "s");
+  d.rate_radps = rate(top, "rate_dps", "deg/s");
+  d.accel_radps2 = rate(top, "accel_dps2", "deg/s^2");
   const toml::array* positions = top.array("position");
   top.finish();
   if (!positions || positions->empty())
@@ -109,7 +125,13 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
     PlanPosition pos;
     for (int a = 0; a < base::kNumAxes; ++a)
       if (auto v = ps.number(std::string(kAxisNames[a]) + "_deg")) pos.angle_rad[a] = *v * kDeg;
+    pos.align_s = window(ps, "align_s");
+    pos.static_s = window(ps, "static_s").value_or(0.0);
     const toml::array* rots = ps.array("rotation");
+    if (pos.align_s && (!rots || rots->empty()))
+      ps.fail("align_s",
+              "is given but the position has no rotations to align for; remove it or add "
+              "[[position.rotation]] entries");
     ps.finish();
     if (rots) {
       int ri = 0;
@@ -132,6 +154,7 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
         r.angle_rad = *angle * kDeg;
         if (auto v = rs.non_negative("rate_dps", true)) r.rate_radps = *v * kDeg;
         if (auto v = rs.non_negative("accel_dps2", true)) r.accel_radps2 = *v * kDeg;
+        r.dwell_s = window(rs, "dwell_s");
         double repeat = rs.number("repeat").value_or(1.0);
         if (repeat < 1 || repeat != std::floor(repeat) || repeat > 1000)
           rs.fail("repeat", "= " + TomlSection::fmt(repeat) + " must be a whole number 1..1000");
@@ -144,6 +167,29 @@ Plan parse_plan_text(const std::string& text, const std::string& file) {
   if (plan.step_count() == 0)
     throw InputError(file + ": the plan has no rotations; add [[position.rotation]] entries");
   return plan;
+}
+
+TimedPlan timed_plan(const Plan& plan, const PlanTiming& defaults) {
+  const PlanDefaults& d = plan.defaults;
+  TimedPlan out;
+  out.name = plan.name;
+  out.timing.align_s = d.align_s.value_or(defaults.align_s);
+  out.timing.dwell_s = d.dwell_s.value_or(defaults.dwell_s);
+  out.timing.rate_radps = d.rate_radps.value_or(defaults.rate_radps);
+  out.timing.accel_radps2 = d.accel_radps2.value_or(defaults.accel_radps2);
+  out.timing.settle_s = d.settle_s.value_or(defaults.settle_s);
+  const PlanTiming& t = out.timing;
+  for (const PlanPosition& p : plan.positions) {
+    TimedPosition& tp = out.positions.emplace_back();
+    tp.angle_rad = p.angle_rad;
+    tp.static_s = p.static_s;
+    tp.align_s = p.align_s.value_or(t.align_s);
+    for (const PlanRotation& r : p.rotations)
+      tp.rotations.push_back(TimedRotation{
+          r.axis, r.angle_rad, r.rate_radps > 0 ? r.rate_radps : t.rate_radps,
+          r.accel_radps2 > 0 ? r.accel_radps2 : t.accel_radps2, r.dwell_s.value_or(t.dwell_s)});
+  }
+  return out;
 }
 
 Plan read_plan_file(const std::filesystem::path& file) {

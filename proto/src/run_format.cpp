@@ -415,6 +415,31 @@ std::vector<StepWindow> read_steps_csv(const fs::path& p) {
   return out;
 }
 
+std::vector<StaticWindow> read_static_csv(const fs::path& p) {
+  std::vector<StaticWindow> out;
+  if (!fs::exists(p)) return out;
+  static const char* const names[] = {"start_s", "end_s", ""};
+  LineReader r(p);
+  expect_header(r, "start_s,end_s");
+  std::string_view line;
+  double v[2];
+  double prev_end = -INFINITY;
+  while (r.next(line)) {
+    if (line.empty() || line == "\r") continue;
+    parse_row<2>(line, r, names, v);
+    if (!(v[0] < v[1]))
+      throw InputError(r.where() + ": start_s " + fmt_g(v[0]) + " must be before end_s " +
+                       fmt_g(v[1]) + "; a static window has a length");
+    if (!(v[0] >= prev_end))
+      throw InputError(r.where() + ": start_s " + fmt_g(v[0]) +
+                       " is before the previous window's end_s " + fmt_g(prev_end) +
+                       "; list the windows in time order, without overlap");
+    prev_end = v[1];
+    out.push_back(StaticWindow{v[0], v[1]});
+  }
+  return out;
+}
+
 std::vector<TemperatureSample> read_temperature_csv(const fs::path& p) {
   static const char* const names[] = {"t_s", "temp_c", ""};
   LineReader r(p);
@@ -452,15 +477,23 @@ void check_steps_against_imu(const Run& run) {
                        std::to_string(t1) +
                        "] s; the recording is incomplete or steps.csv is wrong");
   }
-  // A recording ends with its last dwell; an aborted one up to a position
-  // move and a step later. More data after the last step than twice the
-  // longest step means steps.csv lost rows (the solve would use part of
-  // the run and say nothing).
-  double longest_step_s = 0;
-  for (const auto& s : run.steps)
-    longest_step_s = std::max(longest_step_s, s.dwell_end_s - s.align_start_s);
-  const double trailing_s = t1 - run.steps.back().dwell_end_s;
-  if (trailing_s > 2.0 * longest_step_s)
+  for (const auto& w : run.static_windows)
+    if (w.start_s < t0 - 1e-9 || w.end_s > t1 + 1e-9)
+      throw InputError("static.csv: window [" + fmt_g(w.start_s) + ", " + fmt_g(w.end_s) +
+                       "] s lies outside the IMU data [" + fmt_g(t0) + ", " + fmt_g(t1) +
+                       "] s; the recording is incomplete or static.csv is wrong");
+  // A recording ends with its last dwell (or static window); an aborted one
+  // up to a position move and a step (or static window) later. More data
+  // after that than twice the longest step or static window means
+  // steps.csv lost rows (the solve would use part of the run and say nothing).
+  double longest_s = 0, last_end_s = run.steps.back().dwell_end_s;
+  for (const auto& s : run.steps) longest_s = std::max(longest_s, s.dwell_end_s - s.align_start_s);
+  for (const auto& w : run.static_windows) {
+    longest_s = std::max(longest_s, w.end_s - w.start_s);
+    last_end_s = std::max(last_end_s, w.end_s);
+  }
+  const double trailing_s = t1 - last_end_s;
+  if (trailing_s > 2.0 * longest_s)
     throw InputError("steps.csv: " + std::to_string(run.steps.size()) + " steps end at " +
                      fmt_g(run.steps.back().dwell_end_s) + " s, but imu.csv goes on to " +
                      fmt_g(t1) + " s (" + fmt_g(trailing_s) +
@@ -477,6 +510,7 @@ Run read_run(const fs::path& dir) {
   run.dir = dir;
   run.info = read_run_info(dir / "run.json");
   run.steps = read_steps_csv(dir / "steps.csv");
+  run.static_windows = read_static_csv(dir / "static.csv");
   run.table = read_table_csv(dir / "table.csv");
   run.imu = read_imu_csv(dir / "imu.csv", run.info.imu_rate_hz, &run.imu_skipped_lines);
   check_steps_against_imu(run);
@@ -494,6 +528,7 @@ Run read_run_from_capture(const fs::path& dir, const fs::path& log, CaptureCount
                      ": imu.capture has no tick_offset (the run ended before its first captured "
                      "sample); the capture cannot be replayed");
   run.steps = read_steps_csv(dir / "steps.csv");
+  run.static_windows = read_static_csv(dir / "static.csv");
   run.table = read_table_csv(dir / "table.csv");
   proto::imu::ImuMapFiles files;
   if (!run.info.imu_map_file.empty())
@@ -669,6 +704,19 @@ void RunWriter::append_step(const StepWindow& w) {
   b.push_back('\n');
 }
 
+void RunWriter::open_static() {
+  if (!static_) static_ = std::make_unique<File>(dir_ / "static.csv", "start_s,end_s");
+}
+
+void RunWriter::append_static(const StaticWindow& w) {
+  open_static();
+  std::string& b = static_->buf;
+  append_double(b, w.start_s);
+  b.push_back(',');
+  append_double(b, w.end_s);
+  b.push_back('\n');
+}
+
 void RunWriter::append_frame(uint64_t t_us, const proto::CanFrame& f) {
   if (!capture_) return;
   proto::candump::append_line(capture_->buf, t_us, info_.capture_interface, f);
@@ -710,6 +758,7 @@ void RunWriter::flush() {
   if (temperature_) temperature_->flush();
   if (table_) table_->flush();
   if (steps_) steps_->flush();
+  if (static_) static_->flush();
 }
 
 void RunWriter::close() {
@@ -717,6 +766,7 @@ void RunWriter::close() {
   imu_.reset();
   table_.reset();
   steps_.reset();
+  static_.reset();
   capture_.reset();
   temperature_.reset();
 }

@@ -34,6 +34,7 @@ class Recorder {
  public:
   Recorder(const Scenario& s, uint64_t seed, RunSink& sink)
       : s_(s),
+        plan_(timed_plan(s.plan, s.timing)),
         sink_(sink),
         table_(turntable_config(s), sub_seed(seed, 1)),
         imu_(s.true_errors(), s.noise, sub_seed(seed, 2)),
@@ -46,7 +47,7 @@ class Recorder {
   SimSummary run() {
     sink_.on_info(run_info(s_));
     int step = 0, pos_index = 0;
-    for (const PlanPosition& pos : s_.plan.positions) {
+    for (const TimedPosition& pos : plan_.positions) {
       ++pos_index;
       advance(end_s_);  // the previous position's last dwell is over
       // Move the axes given to the position (slip-ring axes the short way).
@@ -59,18 +60,23 @@ class Recorder {
       }
       double t_ready = all_in_position();
       advance(t_ready);
+      if (pos.static_s > 0) {
+        sink_.on_static(StaticWindow{t_ready, t_ready + pos.static_s});
+        t_ready += pos.static_s;
+      }
+      end_s_ = t_ready;
+      if (pos.rotations.empty()) continue;
       double align_start = t_ready;
-      double t_cmd = t_ready + s_.timing.align_s;
+      double t_cmd = t_ready + pos.align_s;
       int rot_index = 0;
-      for (const PlanRotation& r : pos.rotations) {
+      for (const TimedRotation& r : pos.rotations) {
         ++rot_index;
         advance(t_cmd);
-        const double rate = r.rate_radps > 0 ? r.rate_radps : s_.timing.rate_radps;
-        const double accel = r.accel_radps2 > 0 ? r.accel_radps2 : s_.timing.accel_radps2;
-        check(table_.command_position(r.axis, table_.target(r.axis) + r.angle_rad, rate, accel),
+        check(table_.command_position(r.axis, table_.target(r.axis) + r.angle_rad, r.rate_radps,
+                                      r.accel_radps2),
               pos_index, rot_index, r.axis);
         const double rotate_end = all_in_position();
-        const double dwell_end = rotate_end + s_.timing.dwell_s;
+        const double dwell_end = rotate_end + r.dwell_s;
         sink_.on_step(StepWindow{++step, align_start, t_cmd, rotate_end, dwell_end});
         align_start = rotate_end;
         t_cmd = dwell_end;
@@ -139,6 +145,7 @@ class Recorder {
   }
 
   const Scenario& s_;
+  const TimedPlan plan_;
   RunSink& sink_;
   Turntable table_;
   ImuModel imu_;
@@ -166,7 +173,7 @@ int64_t expected_imu_samples(const Scenario& s) {
   TurntableConfig cfg = turntable_config(q);
   Turntable t(cfg, 0);
   double end = 0.0;
-  for (const PlanPosition& pos : q.plan.positions) {
+  for (const TimedPosition& pos : timed_plan(q.plan, q.timing).positions) {
     for (int a = 0; a < kNumAxes; ++a)
       if (pos.angle_rad[a]) {
         const double cur = t.target(a);
@@ -176,15 +183,13 @@ int64_t expected_imu_samples(const Scenario& s) {
     double tr = t.now();
     for (int a = 0; a < kNumAxes; ++a) tr = std::max(tr, t.in_position_time(a));
     if (!std::isfinite(tr)) return 0;
-    t.advance_to(tr + q.timing.align_s);
-    for (const PlanRotation& r : pos.rotations) {
-      t.command_position(r.axis, t.target(r.axis) + r.angle_rad,
-                         r.rate_radps > 0 ? r.rate_radps : q.timing.rate_radps,
-                         r.accel_radps2 > 0 ? r.accel_radps2 : q.timing.accel_radps2);
+    t.advance_to(tr + pos.static_s + (pos.rotations.empty() ? 0.0 : pos.align_s));
+    for (const TimedRotation& r : pos.rotations) {
+      t.command_position(r.axis, t.target(r.axis) + r.angle_rad, r.rate_radps, r.accel_radps2);
       double te = t.now();
       for (int a = 0; a < kNumAxes; ++a) te = std::max(te, t.in_position_time(a));
       if (!std::isfinite(te)) return 0;
-      t.advance_to(te + q.timing.dwell_s);
+      t.advance_to(te + r.dwell_s);
     }
     end = t.now();
   }

@@ -401,8 +401,9 @@ void validate(const Scenario& s, const std::string& where) {
                                f(min_dps) + " deg/s^2");
   if (!(t.settle_s >= 0)) bad("plan.settle_s", "must be >= 0");
   if (s.plan.step_count() == 0) bad("plan", "has no rotations");
-  for (size_t pi = 0; pi < s.plan.positions.size(); ++pi) {
-    const PlanPosition& p = s.plan.positions[pi];
+  const TimedPlan plan = timed_plan(s.plan, s.timing);
+  for (size_t pi = 0; pi < plan.positions.size(); ++pi) {
+    const TimedPosition& p = plan.positions[pi];
     for (int a = 0; a < kNumAxes; ++a) {
       const AxisLimits& lim = s.axes[a];
       if (p.angle_rad[a] && lim.soft_limited &&
@@ -411,9 +412,8 @@ void validate(const Scenario& s, const std::string& where) {
                                                            " angle lies outside turntable." +
                                                            kAxisNames[a] + " soft limits");
     }
-    for (const PlanRotation& r : p.rotations) {
-      const double rate = r.rate_radps > 0 ? r.rate_radps : t.rate_radps;
-      const double accel = r.accel_radps2 > 0 ? r.accel_radps2 : t.accel_radps2;
+    for (const TimedRotation& r : p.rotations) {
+      const double rate = r.rate_radps, accel = r.accel_radps2;
       if (!(rate >= kMinPlanRateRadps && accel >= kMinPlanRateRadps))
         bad("plan position " + std::to_string(pi + 1),
             "rotation rate_dps = " + f(rate / kDeg) + ", accel_dps2 = " + f(accel / kDeg) +
@@ -442,7 +442,8 @@ TurntableConfig turntable_config(const Scenario& s) {
   c.geometry = s.geometry;
   c.base_azimuth_rad = s.base_azimuth_rad;
   c.axes = s.axes;
-  for (auto& a : c.axes) a.settle_s = s.timing.settle_s;
+  const double settle_s = timed_plan(s.plan, s.timing).timing.settle_s;
+  for (auto& a : c.axes) a.settle_s = settle_s;
   c.stop_error_sigma_rad = s.stop_error_sigma_rad;
   c.encoder_lsb_rad = s.encoder_lsb_rad;
   c.wrap_reported = s.wrap_angles;

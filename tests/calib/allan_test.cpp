@@ -2,8 +2,11 @@
 // whose coefficients are known (sim/README.md "Noise convention").
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "rig/calib/allan.h"
@@ -169,4 +172,33 @@ TEST(Allan, TheStaticScenarioShowsEveryGyroTerm) {
     EXPECT_TRUE(r.gyro[ax].coef.N.visible) << ax;
     EXPECT_TRUE(r.gyro[ax].coef.K.visible || r.gyro[ax].coef.B.visible) << ax;
   }
+}
+
+// GIVEN a plan with a 600 s static window and 20 s alignment and dwell,
+//       recorded to files (rigsim record's sink) and read back
+// WHEN the Allan deviation is taken (rigcal allan: read_run, allan_analysis)
+// THEN the static window from static.csv is its longest window and the
+//      curve reaches a third of it, far beyond the 20 s windows
+TEST(Allan, APlansStaticWindowIsTheLongestWindow) {
+  sim::Scenario s = sim::paper_scenario();
+  s.imu_rate_hz = 50;
+  s.timing.align_s = s.timing.dwell_s = 20;
+  s.timing.rate_radps = 10 * kDeg;
+  s.plan = parse_plan_text(
+      "[[position]]\nouter_deg = 0\nstatic_s = 600\n  [[position.rotation]]\n  angle_deg = 90\n",
+      "static-plan.toml");
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("rig_allan_static_" + std::to_string(::getpid()));
+  {
+    sim::FileRunSink sink(dir);
+    sim::simulate(s, 4, sink);
+  }
+  const rig::Run run = read_run(dir);
+  ASSERT_EQ(run.static_windows.size(), 1u);
+  const AllanResult r = allan_analysis(run);
+  EXPECT_EQ(r.windows, 3);  // the static window, the alignment and the dwell
+  EXPECT_NEAR(r.longest_window_s, 600.0, 2.0 / s.imu_rate_hz);
+  EXPECT_GT(r.gyro[0].curve.back().tau_s, 150.0);
+  EXPECT_NEAR(r.gyro[0].coef.N.value / s.noise.gyro_sigma_1s_radps, 1.0, 0.1);
+  std::filesystem::remove_all(dir);
 }

@@ -97,3 +97,59 @@ TEST(PlanObservation, RateAboveTheTableLimitIsRefused) {
         << e.what();
   }
 }
+
+// GIVEN a plan with its own windows (per-step dwell, per-position align, a
+//       static window, a static-only position) on the ideal paper rig
+// WHEN nominal_run (rigcal plan) and the emulator run it
+// THEN both have the plan's windows: the same steps and static windows,
+//      the lengths the plan asks for, and the same number of samples
+TEST(PlanObservation, NominalRunHonoursThePlansOwnWindows) {
+  sim::Scenario s = ideal_paper();
+  s.timing.rate_radps = 10 * kDeg;
+  s.plan = parse_plan_text(R"(align_s = 7
+[[position]]
+outer_deg = 0
+static_s = 30
+  [[position.rotation]]
+  angle_deg = 90
+  dwell_s = 5
+  [[position.rotation]]
+  angle_deg = 90
+[[position]]
+middle_deg = 90
+align_s = 4
+  [[position.rotation]]
+  axis = "inner"
+  angle_deg = 90
+  dwell_s = 9
+[[position]]
+static_s = 12
+)",
+                           "timed.toml");
+  sim::MemoryRunSink sink;
+  sim::simulate(s, 1, sink);
+  const rig::Run nominal = nominal_run(s.plan, s.timing, nominal_rig_of(s, sink.run.info));
+  ASSERT_EQ(nominal.steps.size(), 3u);
+  ASSERT_EQ(sink.run.steps.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_NEAR(nominal.steps[k].align_start_s, sink.run.steps[k].align_start_s, 1e-6) << k;
+    EXPECT_NEAR(nominal.steps[k].rotate_start_s, sink.run.steps[k].rotate_start_s, 1e-6) << k;
+    EXPECT_NEAR(nominal.steps[k].rotate_end_s, sink.run.steps[k].rotate_end_s, 1e-6) << k;
+    EXPECT_NEAR(nominal.steps[k].dwell_end_s, sink.run.steps[k].dwell_end_s, 1e-6) << k;
+  }
+  const auto& st = nominal.steps;
+  EXPECT_NEAR(st[0].rotate_start_s - st[0].align_start_s, 7.0, 1e-9);
+  EXPECT_NEAR(st[0].dwell_end_s - st[0].rotate_end_s, 5.0, 1e-9);
+  EXPECT_NEAR(st[1].dwell_end_s - st[1].rotate_end_s, s.timing.dwell_s, 1e-9);
+  EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 4.0, 1e-9);
+  EXPECT_NEAR(st[2].dwell_end_s - st[2].rotate_end_s, 9.0, 1e-9);
+  ASSERT_EQ(nominal.static_windows.size(), 2u);
+  ASSERT_EQ(sink.run.static_windows.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    EXPECT_NEAR(nominal.static_windows[k].start_s, sink.run.static_windows[k].start_s, 1e-6);
+    EXPECT_NEAR(nominal.static_windows[k].end_s, sink.run.static_windows[k].end_s, 1e-6);
+  }
+  EXPECT_NEAR(nominal.static_windows[0].end_s - nominal.static_windows[0].start_s, 30.0, 1e-9);
+  EXPECT_NEAR(nominal.static_windows[1].end_s - nominal.static_windows[1].start_s, 12.0, 1e-9);
+  EXPECT_EQ(nominal.imu.size(), sink.run.imu.size());
+}

@@ -243,3 +243,57 @@ TEST(RunFormat, BadTemperatureRowsAreNamed) {
             std::string::npos);
   EXPECT_NE(err("t_s,temp_K\n").find("temperature.csv:1: header"), std::string::npos);
 }
+
+// GIVEN a run with a plan's static window after its last step: 400 s of
+//       data, more than twice its one step (10 s align, a 90 s turn, 10 s dwell)
+// WHEN read with and without static.csv
+// THEN without it the run is refused as missing steps.csv rows (as before);
+//      with it read_run holds the window exactly and accepts the run
+TEST(RunFormat, StaticCsvRoundTripsAndIsOptional) {
+  const fs::path dir = write_small_run("static");
+  EXPECT_TRUE(read_run(dir).static_windows.empty());
+  rig::Run run = read_run(dir);
+  const double step_end = run.steps.back().dwell_end_s;
+  const double dt = 1.0 / run.info.imu_rate_hz;
+  const ImuSample still = run.imu.back();
+  for (int k = 1; k <= 400 * 50; ++k) {
+    ImuSample s = still;
+    s.t_s = still.t_s + k * dt;
+    run.imu.push_back(s);
+  }
+  const double t_end = run.imu.back().t_s;
+  auto write = [&](const fs::path& to, bool with_static) {
+    RunWriter w(to, run.info);
+    for (const auto& s : run.imu) w.append_imu(s);
+    for (const auto& t : run.table) w.append_table(t.t_s, t.angle_rad);
+    for (const auto& s : run.steps) w.append_step(s);
+    if (with_static) w.append_static(StaticWindow{step_end + 1.0, t_end});
+  };
+  write(dir / "without", false);
+  write(dir / "with", true);
+  EXPECT_NE(read_error(dir / "without").find("steps.csv is incomplete"), std::string::npos)
+      << read_error(dir / "without");
+  EXPECT_FALSE(fs::exists(dir / "without" / "static.csv"));
+  const rig::Run back = read_run(dir / "with");
+  ASSERT_EQ(back.static_windows.size(), 1u);
+  EXPECT_EQ(back.static_windows[0].start_s, step_end + 1.0);
+  EXPECT_EQ(back.static_windows[0].end_s, t_end);
+}
+
+// GIVEN static.csv rows that are not windows in time order inside the data
+// THEN the reader names the file, the line and what is wrong
+TEST(RunFormat, BadStaticRowsAreNamed) {
+  const fs::path dir = write_small_run("static-bad");
+  auto err = [&](const std::string& text) {
+    test::write_text(dir / "static.csv", text);
+    return read_error(dir);
+  };
+  EXPECT_NE(err("start_s,end_s\n5,5\n").find("static.csv:2: start_s 5 must be before end_s 5"),
+            std::string::npos);
+  EXPECT_NE(err("start_s,end_s\n1,4\n3,6\n").find("static.csv:3: start_s 3 is before the previous"),
+            std::string::npos);
+  EXPECT_NE(err("start_s,end_s\n1,inf\n").find("static.csv:2"), std::string::npos);
+  EXPECT_NE(err("start,end\n").find("static.csv:1: header"), std::string::npos);
+  EXPECT_NE(err("start_s,end_s\n1,1e6\n").find("static.csv: window [1, 1000000] s lies outside"),
+            std::string::npos);
+}

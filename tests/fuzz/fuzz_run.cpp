@@ -1,7 +1,8 @@
 // libFuzzer harness: rig-run/1 run directories (proto/rig-run-format.md)
-// read with rig::read_run. The input holds the four files separated by
-// lines "%%": run.json, steps.csv, table.csv, imu.csv, temperature.csv (a
-// missing part is a missing file; temperature.csv is read on its own). Bad input must come back as
+// read with rig::read_run. The input holds the files separated by lines
+// "%%": run.json, steps.csv, table.csv, imu.csv, temperature.csv,
+// static.csv (a missing part is a missing file; temperature.csv is read on
+// its own). Bad input must come back as
 // rig::InputError; any other exception escapes and is a finding.
 #include <cmath>
 #include <cstdint>
@@ -13,8 +14,8 @@
 #include "rig/proto/run_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const char* const kFiles[] = {"run.json", "steps.csv", "table.csv", "imu.csv",
-                                       "temperature.csv"};
+  static const char* const kFiles[] = {"run.json", "steps.csv",       "table.csv",
+                                       "imu.csv",  "temperature.csv", "static.csv"};
   const auto dir = rig::fuzz::temp_dir() / "run";
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -52,6 +53,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       FUZZ_CHECK(i == 0 || run.imu[i].t_s > run.imu[i - 1].t_s);
     }
     for (const auto& t : run.table) FUZZ_CHECK(std::isfinite(t.t_s) && t.angle_rad.allFinite());
+    for (size_t i = 0; i < run.static_windows.size(); ++i) {
+      const rig::StaticWindow& w = run.static_windows[i];
+      FUZZ_CHECK(w.start_s < w.end_s);
+      FUZZ_CHECK(i == 0 || w.start_s >= run.static_windows[i - 1].end_s);
+    }
   } catch (const rig::InputError& e) {
     FUZZ_CHECK(*e.what() != '\0');
   }

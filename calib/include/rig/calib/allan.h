@@ -1,7 +1,7 @@
 // Noise characterisation of a recorded run (calib/README.md "Allan
 // deviation"): the overlapping Allan deviation of each gyro and
 // accelerometer axis, pooled over the run's static windows (alignment
-// windows and dwells), and the IEEE Std 952 noise coefficients fitted to
+// windows, dwells and the plan's static windows), and the IEEE Std 952 noise coefficients fitted to
 // it: quantisation Q, angle / velocity random walk N, bias instability B
 // and rate / acceleration random walk K, each with an approximate 95 %
 // confidence interval. SI inside; allan_json() adds the IEEE units.
@@ -16,13 +16,10 @@
 
 namespace rig::calib {
 
-/// A stationary stretch of sensor time (s): samples whose interval lies inside.
-struct StaticWindow {
-  double start_s = 0, end_s = 0;
-};
-
-/// The run's static windows: every dwell, and every alignment window that
-/// is not the previous step's dwell; in time order.
+/// The run's static windows (rig::StaticWindow: a stationary stretch of
+/// sensor time, the samples whose interval lies inside): every dwell, every
+/// alignment window that is not the previous step's dwell, and the plan's
+/// static windows (static.csv, the longest); in time order.
 std::vector<StaticWindow> static_windows(const Run& run);
 
 /// One point of an Allan deviation curve.

@@ -30,9 +30,10 @@ struct NominalRig {
 };
 
 /// The plan run on an ideal rig: exact increments of the nominal trajectory
-/// (samples ending at k / imu_rate_hz) and the steps' windows, timed like
-/// rigd and the emulator run a plan (in position `timing.settle_s` after
-/// an axis stops, align_s after the position, dwell_s after each rotation).
+/// (samples ending at k / imu_rate_hz), the steps' windows and the static
+/// windows, timed like rigd and the emulator run a plan (rig::timed_plan of
+/// `plan` over `timing`: in position settle_s after an axis stops, the
+/// position's static window, its align_s, each rotation's dwell_s).
 /// Throws InputError for a plan without rotations.
 Run nominal_run(const Plan& plan, const PlanTiming& timing, const NominalRig& rig);
 

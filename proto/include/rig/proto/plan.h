@@ -21,25 +21,44 @@ namespace rig {
 /// One calibration step's motion: turn `axis` by a signed angle.
 struct PlanRotation {
   int axis = base::Axis::outer;
-  double angle_rad = 0.5 * kPi;  ///< signed turn (rad); + is the right-handed sense
-  double rate_radps = 0.0;       ///< cruise rate (rad/s); 0 = the plan timing's rate
-  double accel_radps2 = 0.0;     ///< accel (rad/s^2); 0 = the plan timing's accel
+  double angle_rad = 0.5 * kPi;   ///< signed turn (rad); + is the right-handed sense
+  double rate_radps = 0.0;        ///< cruise rate (rad/s); 0 = the plan timing's rate
+  double accel_radps2 = 0.0;      ///< accel (rad/s^2); 0 = the plan timing's accel
+  std::optional<double> dwell_s;  ///< dwell after this rotation (s); absent = the plan timing's
+  bool operator==(const PlanRotation&) const = default;
 };
 
-/// A position (angles for some axes; absent = stay) and its rotations.
+/// A position (angles for some axes; absent = stay), its static window and
+/// its rotations.
 struct PlanPosition {
   std::array<std::optional<double>, base::kNumAxes> angle_rad{};  ///< outer, middle, inner (rad)
+  /// Alignment window after the move (s); absent = the plan timing's.
+  std::optional<double> align_s;
+  /// A noise window (Allan deviation, not a calibration step): the table
+  /// holds still this long once in position, before the alignment (s); 0 = none.
+  double static_s = 0.0;
   std::vector<PlanRotation> rotations;
+  bool operator==(const PlanPosition&) const = default;
+};
+
+/// A plan file's own top-level timing keys; absent = the runner's (rigd's
+/// or the scenario's [plan]).
+struct PlanDefaults {
+  std::optional<double> align_s, dwell_s, settle_s;  ///< (s)
+  std::optional<double> rate_radps, accel_radps2;    ///< (rad/s, rad/s^2)
+  bool operator==(const PlanDefaults&) const = default;
 };
 
 struct Plan {
   std::string name;
+  PlanDefaults defaults;
   std::vector<PlanPosition> positions;
   int step_count() const {
     int n = 0;
     for (const auto& p : positions) n += static_cast<int>(p.rotations.size());
     return n;
   }
+  bool operator==(const Plan&) const = default;
 };
 
 /// The longest static window (alignment, dwell, settle) a plan may ask for:
@@ -55,7 +74,51 @@ struct PlanTiming {
   double rate_radps = 1.0 * kDeg;    ///< rotation cruise rate (rad/s); paper 1 deg/s
   double accel_radps2 = 5.0 * kDeg;  ///< rotation acceleration (rad/s^2)
   double settle_s = 1.0;             ///< at rest before in position (s), every axis
+  bool operator==(const PlanTiming&) const = default;
 };
+
+/// A rotation as it is run: every value resolved.
+struct TimedRotation {
+  int axis = base::Axis::outer;
+  double angle_rad = 0;     ///< signed turn (rad)
+  double rate_radps = 0;    ///< cruise rate (rad/s)
+  double accel_radps2 = 0;  ///< acceleration (rad/s^2)
+  double dwell_s = 0;       ///< static dwell after it (s)
+};
+
+/// A position as it is run: move there, settle, the static window
+/// (static_s > 0), the alignment (align_s; only before rotations), then the
+/// rotations, each followed by its dwell.
+struct TimedPosition {
+  /// outer, middle, inner (rad); absent = stay
+  std::array<std::optional<double>, base::kNumAxes> angle_rad{};
+  double static_s = 0;  ///< noise window (s); 0 = none
+  double align_s = 0;   ///< alignment window (s)
+  std::vector<TimedRotation> rotations;
+};
+
+/// A plan with every window, rate and acceleration resolved.
+struct TimedPlan {
+  std::string name;
+  PlanTiming timing;  ///< the plan-wide values (the plan's own over the runner's)
+  std::vector<TimedPosition> positions;
+  int step_count() const {
+    int n = 0;
+    for (const auto& p : positions) n += static_cast<int>(p.rotations.size());
+    return n;
+  }
+  bool has_static_windows() const {
+    for (const auto& p : positions)
+      if (p.static_s > 0) return true;
+    return false;
+  }
+};
+
+/// The one place plan values meet the runner's defaults (rigd's or the
+/// scenario's [plan], after command-line / start options): a rotation's or
+/// position's own value, else the plan file's top-level value, else
+/// `defaults`.
+TimedPlan timed_plan(const Plan& plan, const PlanTiming& defaults);
 
 /// Middle (alpha) and inner (beta) angles of one tetrahedron position (rad).
 struct MiddleInner {

@@ -61,6 +61,12 @@ struct StepWindow {
   double align_start_s = 0, rotate_start_s = 0, rotate_end_s = 0, dwell_end_s = 0;
 };
 
+/// One static.csv row (optional file): a noise window a plan asked for
+/// (a position's static_s), not a calibration step; sensor time (s).
+struct StaticWindow {
+  double start_s = 0, end_s = 0;
+};
+
 /// One temperature.csv row (optional file): the IMU's reported temperature.
 struct TemperatureSample {
   double t_s;     ///< sensor time (s)
@@ -73,6 +79,8 @@ struct Run {
   std::vector<ImuSample> imu;
   std::vector<TableSample> table;
   std::vector<StepWindow> steps;
+  /// static.csv (optional file; empty without it), in time order.
+  std::vector<StaticWindow> static_windows;
   /// One entry per blank line of imu.csv: the index of the sample after it.
   std::vector<size_t> imu_skipped_lines;
 
@@ -109,6 +117,10 @@ std::vector<ImuSample> read_imu_csv(const std::filesystem::path& file, double ra
                                     std::vector<size_t>* skipped_before = nullptr);
 std::vector<TableSample> read_table_csv(const std::filesystem::path& file);
 std::vector<StepWindow> read_steps_csv(const std::filesystem::path& file);
+/// static.csv (optional; an empty list when the file is absent). Throws
+/// InputError naming file:line for a bad row, an empty window or windows
+/// out of order.
+std::vector<StaticWindow> read_static_csv(const std::filesystem::path& file);
 /// temperature.csv (optional; an empty list when only the header is there).
 /// Throws InputError naming file:line for a bad row, a time that does not
 /// increase or a temperature outside kTemperatureRangeC.
@@ -136,6 +148,9 @@ class RunWriter {
   /// Angles in rad; written in degrees as the spec says.
   void append_table(double t_s, const Vec3& angle_rad);
   void append_step(const StepWindow& w);
+  /// static.csv: created (header) by open_static() or the first row.
+  void open_static();
+  void append_static(const StaticWindow& w);
   /// bus.log (RunInfo::capture_file set): a frame as received, stamped
   /// with sensor time (us). Buffered: no allocation, a write only when full.
   void append_frame(uint64_t t_us, const proto::CanFrame& f);
@@ -153,7 +168,7 @@ class RunWriter {
  private:
   struct File;
   std::filesystem::path dir_;
-  std::unique_ptr<File> imu_, table_, steps_, capture_, temperature_;
+  std::unique_ptr<File> imu_, table_, steps_, static_, capture_, temperature_;
   RunInfo info_;
   bool write_gravity_, write_earth_rate_;
 };

@@ -23,6 +23,8 @@ struct RunSink {
   /// One table.csv row: the turntable's readings (rad), sensor time t_s (s).
   virtual void on_table(double t_s, const Vec3& reported_angle_rad) = 0;
   virtual void on_step(const StepWindow& w) = 0;
+  /// A static (noise) window of the plan, handed over when it opens.
+  virtual void on_static(const StaticWindow&) {}
   /// Last call, after the final sample.
   virtual void on_end() {}
 };
@@ -35,6 +37,7 @@ class FileRunSink : public RunSink {
   void on_imu(const ImuSample& s) override { writer_->append_imu(s); }
   void on_table(double t_s, const Vec3& a) override { writer_->append_table(t_s, a); }
   void on_step(const StepWindow& w) override { writer_->append_step(w); }
+  void on_static(const StaticWindow& w) override { writer_->append_static(w); }
   void on_end() override { writer_->close(); }
 
  private:
@@ -51,6 +54,7 @@ class MemoryRunSink : public RunSink {
   void on_imu(const ImuSample& s) override { run.imu.push_back(s); }
   void on_table(double t_s, const Vec3& a) override { run.table.push_back(TableSample{t_s, a}); }
   void on_step(const StepWindow& w) override { run.steps.push_back(w); }
+  void on_static(const StaticWindow& w) override { run.static_windows.push_back(w); }
   void on_end() override { unwrap_table_angles(run.table); }
   Run run;
 };
@@ -63,9 +67,11 @@ struct SimSummary {
 };
 
 /// Runs scenario `s` (validated first) with random streams from `seed`:
-/// for each plan position, move there, wait in position and settled, align
-/// for timing.align_s; then per rotation: turn, wait in position and
-/// settled, dwell for timing.dwell_s. Throws InputError for a bad scenario
+/// for each plan position (rig::timed_plan: the plan's own windows over
+/// s.timing), move there, wait in position and settled, hold still for its
+/// static window (if any; on_static), align for its align_s (if it has
+/// rotations); then per rotation: turn, wait in position and settled, dwell
+/// for its dwell_s. Throws InputError for a bad scenario
 /// or a command the turntable rejects; rethrows what the sink throws.
 SimSummary simulate(const Scenario& s, uint64_t seed, RunSink& sink);
 
