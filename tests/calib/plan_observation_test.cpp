@@ -98,34 +98,16 @@ TEST(PlanObservation, RateAboveTheTableLimitIsRefused) {
   }
 }
 
-// GIVEN a plan with its own windows (per-step dwell, per-position align, a
-//       static window, a static-only position) on the ideal paper rig
+// GIVEN a plan with its own windows (tests/data/timed-plan.toml: per-step
+//       dwell, per-position align, a static window, a static-only
+//       position) on the ideal paper rig
 // WHEN nominal_run (rigcal plan) and the emulator run it
 // THEN both have the plan's windows: the same steps and static windows,
 //      the lengths the plan asks for, and the same number of samples
 TEST(PlanObservation, NominalRunHonoursThePlansOwnWindows) {
   sim::Scenario s = ideal_paper();
   s.timing.rate_radps = 10 * kDeg;
-  s.plan = parse_plan_text(R"(align_s = 7
-[[position]]
-outer_deg = 0
-static_s = 30
-  [[position.rotation]]
-  angle_deg = 90
-  dwell_s = 5
-  [[position.rotation]]
-  angle_deg = 90
-[[position]]
-middle_deg = 90
-align_s = 4
-  [[position.rotation]]
-  axis = "inner"
-  angle_deg = 90
-  dwell_s = 9
-[[position]]
-static_s = 12
-)",
-                           "timed.toml");
+  s.plan = read_plan_file(RIG_TEST_DATA_DIR "/timed-plan.toml");
   sim::MemoryRunSink sink;
   sim::simulate(s, 1, sink);
   const rig::Run nominal = nominal_run(s.plan, s.timing, nominal_rig_of(s, sink.run.info));

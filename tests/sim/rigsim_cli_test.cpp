@@ -111,33 +111,7 @@ TEST(RigsimCli, MissingScenarioFileExits2NamingIt) {
   EXPECT_NE(r.output.find("/no/such.toml"), std::string::npos) << r.output;
 }
 
-// A small plan with its own windows: a 60 s static window before position
-// 1's 7 s alignment, a 5 s dwell, one dwell left to the scenario (20 s),
-// position 2 with align 4 s and dwell 9 s, and a static-only position 3.
-const char* const kTimedPlan = R"(name = "timed"
-align_s = 7
-[[position]]
-outer_deg = 0
-middle_deg = 0
-inner_deg = 0
-static_s = 60
-  [[position.rotation]]
-  angle_deg = 90
-  dwell_s = 5
-  [[position.rotation]]
-  angle_deg = 90
-[[position]]
-middle_deg = 90
-align_s = 4
-  [[position.rotation]]
-  axis = "inner"
-  angle_deg = 90
-  dwell_s = 9
-[[position]]
-static_s = 30
-)";
-
-// GIVEN a scenario ([plan] align_s = dwell_s = 20) running kTimedPlan
+// GIVEN a scenario ([plan] align_s = dwell_s = 20) running tests/data/timed-plan.toml
 // WHEN rigsim record runs it
 // THEN steps.csv's windows have the plan's lengths where it gives them and
 //      the scenario's elsewhere, and static.csv holds the two static
@@ -145,10 +119,8 @@ static_s = 30
 //      after the last dwell; the run reads back whole
 TEST(RigsimCli, RecordsAPlansOwnWindowsAndItsStaticWindows) {
   const auto dir = temp_dir("cli");
-  write_text(dir / "timed-plan.toml", kTimedPlan);
-  write_text(dir / "s.toml",
-             "[imu]\nrate_hz = 50\n[plan]\nfile = \"timed-plan.toml\"\nalign_s = 20\n"
-             "dwell_s = 20\nrate_dps = 10\n");
+  write_text(dir / "s.toml", "[imu]\nrate_hz = 50\n[plan]\nfile = \"" RIG_TEST_DATA_DIR
+                             "/timed-plan.toml\"\nalign_s = 20\ndwell_s = 20\nrate_dps = 10\n");
   const auto r = run_command(kRigsim + " record --scenario " + (dir / "s.toml").string() + " -o " +
                              (dir / "run").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -161,9 +133,9 @@ TEST(RigsimCli, RecordsAPlansOwnWindowsAndItsStaticWindows) {
   EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 4.0, 1e-9);  // position's own
   EXPECT_NEAR(st[2].dwell_end_s - st[2].rotate_end_s, 9.0, 1e-9);
   ASSERT_EQ(run.static_windows.size(), 2u);
-  EXPECT_NEAR(run.static_windows[0].end_s - run.static_windows[0].start_s, 60.0, 1e-9);
+  EXPECT_NEAR(run.static_windows[0].end_s - run.static_windows[0].start_s, 30.0, 1e-9);
   EXPECT_EQ(run.static_windows[0].end_s, st[0].align_start_s);
-  EXPECT_NEAR(run.static_windows[1].end_s - run.static_windows[1].start_s, 30.0, 1e-9);
+  EXPECT_NEAR(run.static_windows[1].end_s - run.static_windows[1].start_s, 12.0, 1e-9);
   EXPECT_GE(run.static_windows[1].start_s, st[2].dwell_end_s);
   EXPECT_GE(run.imu.back().t_s, run.static_windows[1].end_s);
   EXPECT_LT(run.imu.back().t_s, run.static_windows[1].end_s + 0.05);
