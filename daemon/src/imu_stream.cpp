@@ -94,6 +94,12 @@ void ImuStream::append_step(const StepWindow& w) {
   mb_pending_ = true;
 }
 
+void ImuStream::append_static(const StaticWindow& w) {
+  std::lock_guard lk(mb_m_);
+  mb_static_.push_back(w);
+  mb_pending_ = true;
+}
+
 void ImuStream::end_recording(std::function<void(const std::string&)> done) {
   std::lock_guard lk(mb_m_);
   mb_end_ = std::move(done);
@@ -190,11 +196,13 @@ void ImuStream::take_mailbox() {
       fitter_.reset(step_.dwell_s);
       next_fit_t_ = 0;
     }
-    if (writer_ && !mb_steps_.empty()) {
+    if (writer_ && (!mb_steps_.empty() || !mb_static_.empty())) {
       for (const auto& w : mb_steps_) writer_->append_step(w);
+      for (const auto& w : mb_static_) writer_->append_static(w);
       writer_->flush();  // a step is worth a write of its own
     }
     mb_steps_.clear();
+    mb_static_.clear();
     end = std::move(mb_end_);
     mb_end_ = nullptr;
   }

@@ -30,6 +30,8 @@ std::string_view phase_name(Phase p) {
       return "move";
     case Phase::settle:
       return "settle";
+    case Phase::static_window:
+      return "static";
     case Phase::align:
       return "align";
     case Phase::rotate:
@@ -51,36 +53,28 @@ long resident_kb() {
   return rss * (::sysconf(_SC_PAGESIZE) / 1024);
 }
 
-std::vector<PlannedStep> plan_steps(const Plan& plan, const PlanConfig& timing) {
-  std::vector<PlannedStep> out;
-  for (size_t p = 0; p < plan.positions.size(); ++p) {
-    bool first = true;
-    for (const auto& r : plan.positions[p].rotations) {
-      PlannedStep s;
-      s.position = static_cast<int>(p);
-      s.first_of_position = first;
-      first = false;
-      s.axis = r.axis;
-      s.angle_rad = r.angle_rad;
-      s.rate_radps = r.rate_radps > 0 ? r.rate_radps : timing.rate_radps;
-      s.accel_radps2 = r.accel_radps2 > 0 ? r.accel_radps2 : timing.accel_radps2;
-      out.push_back(s);
-    }
-  }
-  return out;
+namespace {
+/// `c` with the plan-wide values the plan runs with (the plan's own win).
+PlanConfig as_run(PlanConfig c, const PlanTiming& t) {
+  c.align_s = t.align_s;
+  c.dwell_s = t.dwell_s;
+  c.rate_radps = t.rate_radps;
+  c.accel_radps2 = t.accel_radps2;
+  c.settle_s = t.settle_s;
+  return c;
 }
+}  // namespace
 
 Sequencer::Sequencer(boost::asio::io_context& io, RigHandles rig, const Config& cfg, Plan plan,
                      PlanConfig timing, std::string id, fs::path dir, std::function<void()> on_end)
     : io_(io),
       rig_(rig),
       cfg_(cfg),
-      plan_(std::move(plan)),
-      timing_(timing),
+      plan_(timed_plan(plan, timing.timing())),
+      timing_(as_run(timing, plan_.timing)),
       id_(std::move(id)),
       dir_(std::move(dir)),
-      on_end_(std::move(on_end)),
-      steps_(plan_steps(plan_, timing_)) {}
+      on_end_(std::move(on_end)) {}
 
 Sequencer::~Sequencer() {
   join();
@@ -96,7 +90,7 @@ double Sequencer::sensor_now() const {
 
 void Sequencer::start(const json& options) {
   options_ = options;
-  if (steps_.empty()) throw InputError("plan \"" + plan_.name + "\" has no rotations");
+  if (steps_total() == 0) throw InputError("plan \"" + plan_.name + "\" has no rotations");
   RunInfo info;
   info.site = cfg_.site();
   info.gravity_given = info.earth_rate_given = true;
@@ -134,6 +128,7 @@ void Sequencer::start(const json& options) {
   info.unit_model = options.value("model", "");
   auto writer = std::make_unique<RunWriter>(dir_, info);
   writer->open_temperature();  // rows from the IMU's health frames (ImuStream)
+  if (plan_.has_static_windows()) writer->open_static();  // rows as the windows end
   json meta = {{"format", "rigd-run/1"},
                {"id", id_},
                {"started", utc_now_iso()},
@@ -146,7 +141,7 @@ void Sequencer::start(const json& options) {
                  {"accel_dps2", timing_.accel_radps2 / kDeg},
                  {"move_rate_dps", timing_.move_rate_radps / kDeg},
                  {"settle_s", timing_.settle_s}}},
-               {"steps_total", steps_.size()},
+               {"steps_total", steps_total()},
                {"rig", {{"turntable", cfg_.turntable}, {"imu", cfg_.imu}, {"gpio", cfg_.gpio}}},
                {"options", options}};
   write_json_atomic(dir_ / "rigd-run.json", meta);
@@ -179,7 +174,7 @@ void Sequencer::start(const json& options) {
   preflight_gaps0_ = h.gaps;
   phase_start_t_ = sensor_now();
   spdlog::info("run {}: started ({} steps, plan {}, align {} s, dwell {} s) in {}", id_,
-               steps_.size(), plan_.name, timing_.align_s, timing_.dwell_s, dir_.string());
+               steps_total(), plan_.name, timing_.align_s, timing_.dwell_s, dir_.string());
 }
 
 void Sequencer::clear_latched_faults(const drivers::TurntableState& st) {
@@ -356,11 +351,19 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
       }
       return;
     case Phase::settle:
+      if (t >= until_t_) begin_windows();
+      return;
+    case Phase::static_window:
       if (t >= until_t_) {
-        phase_ = Phase::align;
-        align_start_ = t;
-        until_t_ = t + timing_.align_s;
-        rig_.stream.set_step({k_ + 1, align_start_, kNaN, kNaN, timing_.dwell_s});
+        // Still until now: the alignment, if any, starts where the window ends.
+        rig_.stream.append_static(StaticWindow{static_start_, t});
+        spdlog::info("run {}: static window of position {} done ({} s)", id_, pos_ + 1,
+                     t - static_start_);
+        static_start_ = kNaN;
+        if (plan_.positions[pos_].rotations.empty())
+          next_position();
+        else
+          begin_align(t);
       }
       return;
     case Phase::align:
@@ -369,10 +372,11 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
     case Phase::rotate:
       if (pending_cmds_ == 0 && table_settled()) {
         deadline_t_ = kNaN;
+        const double dwell_s = plan_.positions[pos_].rotations[rot_].dwell_s;
         rotate_end_ = t + timing_.settle_s;
-        until_t_ = rotate_end_ + timing_.dwell_s;
+        until_t_ = rotate_end_ + dwell_s;
         phase_ = Phase::dwell;
-        rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, rotate_end_, timing_.dwell_s});
+        rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, rotate_end_, dwell_s});
       }
       return;
     case Phase::dwell:
@@ -381,15 +385,14 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
             StepWindow{k_ + 1, align_start_, rotate_start_, rotate_end_, until_t_});
         const auto live = rig_.stream.live();
         spdlog::info("run {}: step {}/{} done, live Y2 = [{:.3e} {:.3e} {:.3e}] m/s^2", id_, k_ + 1,
-                     steps_.size(), live.Y2[0], live.Y2[1], live.Y2[2]);
+                     steps_total(), live.Y2[0], live.Y2[1], live.Y2[2]);
         ++k_;
-        if (k_ == static_cast<int>(steps_.size())) {
-          end_run("completed", "");
-        } else if (steps_[k_].first_of_position) {
-          begin_position();
-        } else {
+        ++rot_;
+        if (rot_ < static_cast<int>(plan_.positions[pos_].rotations.size())) {
           align_start_ = rotate_end_;  // this dwell is the next step's alignment window
           begin_rotation();
+        } else {
+          next_position();
         }
       }
       return;
@@ -398,8 +401,41 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
   }
 }
 
+void Sequencer::next_position() {
+  ++pos_;
+  rot_ = 0;
+  if (pos_ == static_cast<int>(plan_.positions.size()))
+    end_run("completed", "");
+  else
+    begin_position();
+}
+
+void Sequencer::begin_windows() {
+  const TimedPosition& pos = plan_.positions[pos_];
+  const double t = sensor_now();
+  if (pos.static_s > 0) {
+    phase_ = Phase::static_window;
+    static_start_ = t;
+    until_t_ = t + pos.static_s;
+    // The live fit leaves the previous dwell: nothing to fit while still.
+    rig_.stream.set_step({k_ + 1, kNaN, kNaN, kNaN, 1.0});
+  } else if (pos.rotations.empty()) {
+    next_position();
+  } else {
+    begin_align(t);
+  }
+}
+
+void Sequencer::begin_align(double t) {
+  const TimedPosition& pos = plan_.positions[pos_];
+  phase_ = Phase::align;
+  align_start_ = t;
+  until_t_ = t + pos.align_s;
+  rig_.stream.set_step({k_ + 1, align_start_, kNaN, kNaN, pos.rotations[0].dwell_s});
+}
+
 void Sequencer::begin_position() {
-  const auto& pos = plan_.positions[steps_[k_].position];
+  const auto& pos = plan_.positions[pos_];
   const auto st = rig_.table.state();
   moving_axes_.clear();
   auto self = shared_from_this();
@@ -428,12 +464,11 @@ void Sequencer::begin_position() {
       t +
       3.0 * (longest / timing_.move_rate_radps + timing_.move_rate_radps / timing_.accel_radps2) +
       60.0;
-  spdlog::info("run {}: position {} ({} axes moving)", id_, steps_[k_].position + 1,
-               moving_axes_.size());
+  spdlog::info("run {}: position {} ({} axes moving)", id_, pos_ + 1, moving_axes_.size());
 }
 
 void Sequencer::begin_rotation() {
-  const PlannedStep& s = steps_[k_];
+  const TimedRotation& s = plan_.positions[pos_].rotations[rot_];
   const double t = sensor_now();
   rotate_start_ = t;
   target_[s.axis] += s.angle_rad;
@@ -449,7 +484,7 @@ void Sequencer::begin_rotation() {
   phase_ = Phase::rotate;
   deadline_t_ =
       t + 3.0 * (std::abs(s.angle_rad) / s.rate_radps + s.rate_radps / s.accel_radps2) + 60.0;
-  rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, kNaN, timing_.dwell_s});
+  rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, kNaN, s.dwell_s});
 }
 
 void Sequencer::abort(const std::string& reason) {
@@ -462,7 +497,7 @@ void Sequencer::abort(const std::string& reason) {
     boost::asio::post(self->io_, [self, asked, at, e] { self->note_abort_stop(asked, at, e); });
   });
   spdlog::warn("run {}: aborted in {} of step {}/{}: {}; axes stopped, data kept", id_,
-               phase_name(phase_), k_ + 1, steps_.size(), reason);
+               phase_name(phase_), k_ + 1, steps_total(), reason);
   end_run("aborted", reason);
 }
 
@@ -513,13 +548,16 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
   reason_ = reason;
   const Phase at = phase_;
   phase_ = Phase::solve;
+  // A static window cut short is kept as far as it went (static.csv).
+  if (at == Phase::static_window && sensor_now() > static_start_)
+    rig_.stream.append_static(StaticWindow{static_start_, sensor_now()});
   peak_rss_kb_ = std::max(peak_rss_kb_, resident_kb());
   json oc = {{"state", state},
              {"reason", reason},
              {"ended", utc_now_iso()},
              {"ended_t_s", std::isnan(sensor_now()) ? json(nullptr) : json(sensor_now())},
              {"steps_done", k_},
-             {"steps_total", steps_.size()},
+             {"steps_total", steps_total()},
              {"phase_at_end", std::string(phase_name(at))},
              {"solve", "pending"}};
   if (!cleared_faults_.is_null()) oc["preflight_cleared_faults"] = cleared_faults_;
@@ -532,7 +570,7 @@ void Sequencer::end_run(const std::string& state, const std::string& reason) {
     spdlog::error("run {}: {}", id_, e.what());
   }
   if (state == "completed")
-    spdlog::info("run {}: all {} steps recorded; solving", id_, steps_.size());
+    spdlog::info("run {}: all {} steps recorded; solving", id_, steps_total());
   auto self = shared_from_this();
   rig_.stream.end_recording([self](const std::string& err) {
     boost::asio::post(self->io_, [self, err] {
@@ -579,7 +617,7 @@ void Sequencer::solve_worker() {
       std::ofstream s(self->dir_ / "summary.txt");
       s << "run " << self->id_ << ": " << self->state_
         << (self->reason_.empty() ? "" : " (" + self->reason_ + ")") << "\n"
-        << "steps: " << self->k_ << "/" << self->steps_.size() << "\n"
+        << "steps: " << self->k_ << "/" << self->steps_total() << "\n"
         << "solve: " << oc.value("solve", "") << " " << oc.value("solve_error", "") << "\n"
         << "imu samples: " << h.samples << ", gaps: " << h.gaps << "\n"
         << "receive-to-update latency: p50 " << h.latency_p50_us << " us, p99 " << h.latency_p99_us
@@ -609,33 +647,45 @@ double Sequencer::eta_sensor_s() const {
   if (phase_ >= Phase::solve) return 0;
   const double t = sensor_now();
   double eta = 0;
-  for (size_t i = static_cast<size_t>(k_); i < steps_.size(); ++i) {
-    const PlannedStep& s = steps_[i];
-    const double rot =
-        std::abs(s.angle_rad) / s.rate_radps + s.rate_radps / s.accel_radps2 + timing_.settle_s;
-    double step = rot + timing_.dwell_s;
-    if (s.first_of_position)
-      step += 0.5 * kPi / timing_.move_rate_radps + timing_.settle_s + timing_.align_s;
-    if (static_cast<int>(i) == k_) {
-      // Credit the part of the current step already done.
+  for (size_t p = static_cast<size_t>(pos_); p < plan_.positions.size(); ++p) {
+    const TimedPosition& pos = plan_.positions[p];
+    const bool current = static_cast<int>(p) == pos_;
+    const double align_s = pos.rotations.empty() ? 0.0 : pos.align_s;
+    // Move, settle, static window, alignment; then the rotations from r0.
+    double before = 0.5 * kPi / timing_.move_rate_radps + timing_.settle_s + pos.static_s + align_s;
+    size_t r0 = 0;
+    if (current) {
+      // Credit the part of the current position already done.
       switch (phase_) {
+        case Phase::preflight:
+          before += cfg_.preflight_s - (t - phase_start_t_);
+          break;
+        case Phase::static_window:
+          before = (until_t_ - t) + align_s;
+          break;
         case Phase::align:
-          step = (until_t_ - t) + rot + timing_.dwell_s;
+          before = until_t_ - t;
           break;
         case Phase::rotate:
-          step = std::max(0.0, rot - (t - rotate_start_)) + timing_.dwell_s;
-          break;
         case Phase::dwell:
-          step = until_t_ - t;
-          break;
-        case Phase::preflight:
-          step += cfg_.preflight_s - (t - phase_start_t_);
+          before = 0;
+          r0 = static_cast<size_t>(rot_) + 1;
           break;
         default:
           break;
       }
     }
-    eta += std::max(0.0, step);
+    eta += std::max(0.0, before);
+    for (size_t r = 0; r < pos.rotations.size(); ++r) {
+      const TimedRotation& s = pos.rotations[r];
+      const double rot =
+          std::abs(s.angle_rad) / s.rate_radps + s.rate_radps / s.accel_radps2 + timing_.settle_s;
+      if (current && r + 1 == r0)  // the rotation or dwell under way
+        eta += phase_ == Phase::dwell ? std::max(0.0, until_t_ - t)
+                                      : std::max(0.0, rot - (t - rotate_start_)) + s.dwell_s;
+      else if (r >= r0)
+        eta += rot + s.dwell_s;
+    }
   }
   return eta;
 }

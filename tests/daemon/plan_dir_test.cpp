@@ -5,6 +5,7 @@
 
 #include "daemon_test_util.h"
 #include "rig/daemon/plan_store.h"
+#include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
 namespace {
@@ -133,6 +134,83 @@ TEST_F(PlanDir, APlanByNameRunsAndAWatchIsNotIdle) {
     ++events;
   }
   EXPECT_GT(events, 5);
+}
+
+// GIVEN a plan file with its own timing (rate 10 deg/s, dwell 6 s; position
+//       1: a 20 s static window, align 3 s, a rotation with dwell 4 s and
+//       one with the plan's; position 2: a 20 s static window only) and rigd's [plan] align_s =
+//       dwell_s = 20, rate_dps = 1
+// WHEN a client starts it against the emulator and polls status
+// THEN the plan's values win (rigd-run.json, steps.csv windows), status
+//      shows phase "static" with eta_s counting the static windows still to
+//      come, the run completes, and static.csv holds both windows, the
+//      first ending where step 1's alignment starts, the last after the last
+//      dwell; the recording reads back whole
+TEST_F(PlanDir, APlansOwnWindowsAndStaticWindowsRunAsWritten) {
+  std::ofstream(plans / "timed.toml") << R"(name = "timed"
+rate_dps = 10
+dwell_s = 6
+[[position]]
+outer_deg = 0
+middle_deg = 0
+inner_deg = 0
+static_s = 20
+align_s = 3
+  [[position.rotation]]
+  angle_deg = 90
+  dwell_s = 4
+  [[position.rotation]]
+  angle_deg = 90
+[[position]]
+static_s = 20
+)";
+  const json r = rig->request({{"cmd", "start"}, {"options", {{"plan", "timed"}}}});
+  ASSERT_EQ(r.value("ok", false), true) << r;
+  EXPECT_EQ(r.value("steps", 0), 2);
+  const fs::path dir = r.value("dir", "");
+  double eta_first_static = -1, eta_last_static = -1;
+  ASSERT_TRUE(rig->wait_run(
+      [&](const json& run) {
+        if (run.value("phase", "") == "static") {
+          const double eta = run.value("eta_s", -1.0);
+          if (run.value("steps_done", -1) == 0 && eta_first_static < 0) eta_first_static = eta;
+          if (run.value("steps_done", -1) == 2) eta_last_static = std::max(eta_last_static, eta);
+        }
+        return run.value("phase", "") == "done";
+      },
+      60s))
+      << rig->rigd->output();
+  // Position 1's static window: the rest of it, 3 s align, two rotations
+  // (9 s + 1 s accel + 1 s settle each) and their 4 s and 6 s dwells, the
+  // move and settle to position 2 and its 20 s static window.
+  EXPECT_GT(eta_first_static, 20 + 3 + 4 + 6 + 2 * 9.0) << eta_first_static;
+  // The last static window and nothing after it (the first status in it).
+  EXPECT_GT(eta_last_static, 0.0);
+  EXPECT_LE(eta_last_static, 20.0 + 0.5);
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc.value("state", ""), "completed") << oc;
+  const json meta = json::parse(slurp(dir / "rigd-run.json"));
+  EXPECT_DOUBLE_EQ(meta["plan"].value("dwell_s", 0.0), 6.0);
+  EXPECT_DOUBLE_EQ(meta["plan"].value("rate_dps", 0.0), 10.0);
+  const rig::Run run = rig::read_run(dir);
+  ASSERT_EQ(run.steps.size(), 2u);
+  const auto& st = run.steps;
+  // A window ends at the first control cycle after its length (a few ms
+  // of wall time, under a second of sensor time at the emulator's 100x);
+  // a dwell's end is its planned one.
+  auto expect_window = [](double len_s, double asked_s, const char* what) {
+    EXPECT_GE(len_s, asked_s - 0.011) << what;
+    EXPECT_LT(len_s, asked_s + 2.0) << what;
+  };
+  expect_window(st[0].rotate_start_s - st[0].align_start_s, 3.0, "align");
+  EXPECT_NEAR(st[0].dwell_end_s - st[0].rotate_end_s, 4.0, 1e-9);
+  EXPECT_NEAR(st[1].dwell_end_s - st[1].rotate_end_s, 6.0, 1e-9);
+  ASSERT_EQ(run.static_windows.size(), 2u);
+  const auto& sw = run.static_windows;
+  expect_window(sw[0].end_s - sw[0].start_s, 20.0, "static 1");
+  EXPECT_EQ(sw[0].end_s, st[0].align_start_s);
+  expect_window(sw[1].end_s - sw[1].start_s, 20.0, "static 2");
+  EXPECT_GE(sw[1].start_s, st[1].dwell_end_s);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include "rig/base/earth.h"
 #include "rig/base/term_set.h"
 #include "rig/base/units.h"
+#include "rig/proto/plan.h"
 #include "rig/records/acceptance.h"
 
 namespace rig::daemon {
@@ -28,6 +29,9 @@ struct PlanConfig {
   double accel_radps2 = 5.0 * kDeg;     ///< rotation acceleration (rad/s^2)
   double move_rate_radps = 5.0 * kDeg;  ///< position moves between rotations (rad/s)
   double settle_s = 1.0;                ///< at rest after in-position before a window opens (s)
+  /// The defaults a plan runs with (rig::timed_plan): the plan file's own
+  /// values win over these.
+  PlanTiming timing() const { return {align_s, dwell_s, rate_radps, accel_radps2, settle_s}; }
 };
 
 struct Config {

@@ -146,6 +146,8 @@ class ImuStream final : private drivers::FrameTap {
   void begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table);
   void set_step(const LiveStep& s);
   void append_step(const StepWindow& w);
+  /// A static window of the plan (static.csv), once it is over.
+  void append_static(const StaticWindow& w);
   /// Flushes and closes the run; `done(error)` runs on the acquisition thread.
   void end_recording(std::function<void(const std::string&)> done);
 
@@ -184,6 +186,7 @@ class ImuStream final : private drivers::FrameTap {
   bool mb_begin_ = false;
   std::optional<LiveStep> mb_step_;
   std::vector<StepWindow> mb_steps_;
+  std::vector<StaticWindow> mb_static_;
   std::function<void(const std::string&)> mb_end_;
 
   // Acquisition-thread state.

@@ -1,8 +1,8 @@
 // One calibration run on the event loop: preflight, then the plan's
-// positions and rotations, each phase timed on sensor time (the IMU's
-// sample timestamps, from ImuStream), then the end-of-run solve on a worker
-// thread. Driver commands complete on the driver's thread and are posted
-// back here; tick() is the control cycle.
+// positions (static window, alignment) and rotations, each phase timed on
+// sensor time (the IMU's sample timestamps, from ImuStream), then the
+// end-of-run solve on a worker thread. Driver commands complete on the
+// driver's thread and are posted back here; tick() is the control cycle.
 #pragma once
 
 #include <boost/asio/io_context.hpp>
@@ -23,16 +23,9 @@
 
 namespace rig::daemon {
 
-enum class Phase { preflight, move, settle, align, rotate, dwell, solve, done };
+/// static_window ("static"): a position's noise window, before its alignment.
+enum class Phase { preflight, move, settle, static_window, align, rotate, dwell, solve, done };
 std::string_view phase_name(Phase p);
-
-/// What the plan turns into: one entry per rotation (calibration step).
-struct PlannedStep {
-  int position = 0;  ///< index into the plan's positions
-  bool first_of_position = false;
-  int axis = 0;  ///< 0 outer, 1 middle, 2 inner
-  double angle_rad = 0, rate_radps = 0, accel_radps2 = 0;
-};
 
 struct RigHandles {
   drivers::Turntable& table;
@@ -63,7 +56,7 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   /// "running", "completed" or "aborted".
   const std::string& state() const { return state_; }
   const std::string& reason() const { return reason_; }
-  int steps_total() const { return static_cast<int>(steps_.size()); }
+  int steps_total() const { return plan_.step_count(); }
   int step() const { return k_ + 1; }
   nlohmann::json status() const;
   /// One line for systemd STATUS= and logs.
@@ -79,7 +72,13 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   void command_done(uint64_t gen, const std::string& err);
   bool table_settled() const;
   void begin_position();
+  /// After the settle: the static window, the alignment or the next position.
+  void begin_windows();
+  /// The alignment window from sensor time t.
+  void begin_align(double t);
   void begin_rotation();
+  /// The position after this one, or the end of the run.
+  void next_position();
   void end_run(const std::string& state, const std::string& reason);
   void solve_worker();
   double eta_sensor_s() const;
@@ -106,21 +105,22 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   boost::asio::io_context& io_;
   RigHandles rig_;
   Config cfg_;
-  Plan plan_;
-  PlanConfig timing_;
+  TimedPlan plan_;     ///< the plan's windows and rates resolved over timing
+  PlanConfig timing_;  ///< plan-wide values as run (the plan's own over [plan] / start options)
   std::string id_;
   std::filesystem::path dir_;
   std::function<void()> on_end_;
-  std::vector<PlannedStep> steps_;
 
   Phase phase_ = Phase::preflight;
   std::string state_ = "running", reason_;
-  int k_ = 0;  ///< current step index (0-based)
+  int k_ = 0;    ///< current step index (0-based)
+  int pos_ = 0;  ///< current position index
+  int rot_ = 0;  ///< current rotation index within the position
   std::array<double, 3> target_{};
   std::vector<int> moving_axes_;
   // Phase bookkeeping (sensor time, s).
   double phase_start_t_ = kNaN, until_t_ = kNaN, deadline_t_ = kNaN;
-  double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN;
+  double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN, static_start_ = kNaN;
   double run_t0_ = kNaN;
   uint64_t preflight_samples0_ = 0, preflight_gaps0_ = 0;
   std::chrono::steady_clock::time_point preflight_wall0_{}, wall0_{};
@@ -143,8 +143,6 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   uint64_t cleared_at_polls_ = 0;
 };
 
-/// Steps of `plan`, rates and accelerations from `timing` where the plan has none.
-std::vector<PlannedStep> plan_steps(const Plan& plan, const PlanConfig& timing);
 /// Resident set size of this process (kB).
 long resident_kb();
 }  // namespace rig::daemon
