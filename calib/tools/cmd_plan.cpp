@@ -78,8 +78,8 @@ int cmd_plan(const PlanArgs& a) {
     for (int ax = 0; ax < 3; ++ax)
       if (pos.angle_rad[ax])
         std::printf(" %s %.4f deg", axis_name[ax], *pos.angle_rad[ax] / rig::kDeg);
-    if (pos.static_s > 0) std::printf("; static %.0f s", pos.static_s);
-    if (!pos.rotations.empty()) std::printf("; align %.0f s", pos.align_s);
+    if (pos.static_s > 0) std::printf(" (static window %.0f s)", pos.static_s);
+    if (!pos.rotations.empty()) std::printf(" (align %.0f s)", pos.align_s);
     std::printf("\n");
     for (const auto& r : pos.rotations)
       std::printf("    step %2d: turn %s by %+.1f deg at %.3g deg/s, dwell %.0f s\n", ++step,

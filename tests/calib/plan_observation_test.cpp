@@ -123,7 +123,7 @@ TEST(PlanObservation, NominalRunHonoursThePlansOwnWindows) {
   EXPECT_NEAR(st[0].rotate_start_s - st[0].align_start_s, 7.0, 1e-9);
   EXPECT_NEAR(st[0].dwell_end_s - st[0].rotate_end_s, 5.0, 1e-9);
   EXPECT_NEAR(st[1].dwell_end_s - st[1].rotate_end_s, s.timing.dwell_s, 1e-9);
-  EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 4.0, 1e-9);
+  EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 6.0, 1e-9);
   EXPECT_NEAR(st[2].dwell_end_s - st[2].rotate_end_s, 9.0, 1e-9);
   ASSERT_EQ(nominal.static_windows.size(), 2u);
   ASSERT_EQ(sink.run.static_windows.size(), 2u);

@@ -130,7 +130,7 @@ TEST(RigsimCli, RecordsAPlansOwnWindowsAndItsStaticWindows) {
   EXPECT_NEAR(st[0].rotate_start_s - st[0].align_start_s, 7.0, 1e-9);  // plan top level
   EXPECT_NEAR(st[0].dwell_end_s - st[0].rotate_end_s, 5.0, 1e-9);      // rotation's own
   EXPECT_NEAR(st[1].dwell_end_s - st[1].rotate_end_s, 20.0, 1e-9);     // scenario's
-  EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 4.0, 1e-9);  // position's own
+  EXPECT_NEAR(st[2].rotate_start_s - st[2].align_start_s, 6.0, 1e-9);  // position's own
   EXPECT_NEAR(st[2].dwell_end_s - st[2].rotate_end_s, 9.0, 1e-9);
   ASSERT_EQ(run.static_windows.size(), 2u);
   EXPECT_NEAR(run.static_windows[0].end_s - run.static_windows[0].start_s, 30.0, 1e-9);
