@@ -97,5 +97,37 @@ TEST(Acceptance, KIsConfigurableAndAnUnmeasuredFigureFails) {
   EXPECT_TRUE(acceptance_json(acc)["terms"][1]["estimate"].is_null());
 }
 
+// GIVEN arw and vrw limits, the solver's density figures and, for arw, the
+//       Allan deviation's (listed after the solver's, as make_record does)
+// WHEN evaluated
+// THEN arw uses the Allan figure and its interval, vrw the solver's, and
+//      the document and the table say which (issue 17)
+TEST(Acceptance, NoiseLimitsUseTheAllanFigureWhenTheRunHasOne) {
+  const AcceptanceLimits lim =
+      parse_acceptance_text("[acceptance]\narw = 0.01\nvrw = 50\n", "a.toml");
+  std::vector<NoiseFigure> noise;
+  for (int a = 0; a < 3; ++a) {
+    noise.push_back({"arw", a, 0.005 * kDeg / 60.0, std::nullopt, "solver", {}, {}});
+    noise.push_back({"vrw", a, 20 * kMicroG, std::nullopt, "solver", {}, {}});
+  }
+  for (int a = 0; a < 3; ++a)
+    noise.push_back({"arw", a, 0.004 * kDeg / 60.0, 0.001 * kDeg / 60.0, "allan", {}, {}});
+  const Acceptance acc = evaluate_acceptance(lim, ParamVec::Zero(), ParamVec::Zero(), noise);
+  ASSERT_EQ(acc.terms.size(), 6u);  // arw_x/y/z, vrw_x/y/z
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(*acc.terms[a].estimate, 0.004, 1e-12) << a;
+    EXPECT_NEAR(*acc.terms[a].sigma, 0.001, 1e-12) << a;
+    EXPECT_EQ(acc.terms[a].figure_source, "allan");
+    EXPECT_NEAR(*acc.terms[3 + a].estimate, 20.0, 1e-9) << a;
+    EXPECT_EQ(acc.terms[3 + a].figure_source, "solver");
+  }
+  const auto j = acceptance_json(acc);
+  EXPECT_EQ(j["terms"][0]["source"], "allan");
+  EXPECT_EQ(j["terms"][3]["source"], "solver");
+  const std::string text = acceptance_text(j);
+  EXPECT_NE(text.find("PASS (allan)"), std::string::npos) << text;
+  EXPECT_NE(text.find("PASS (solver)"), std::string::npos) << text;
+}
+
 }  // namespace
 }  // namespace rig::records

@@ -83,7 +83,8 @@ Acceptance evaluate_acceptance(const AcceptanceLimits& limits, const ParamVec& v
                      sigma[i] / u,
                      *lim,
                      0,
-                     false};
+                     false,
+                     ""};
     finish_term(t, a.k);
     a.terms.push_back(t);
   }
@@ -97,13 +98,18 @@ Acceptance evaluate_acceptance(const AcceptanceLimits& limits, const ParamVec& v
                        std::nullopt,
                        lim->second,
                        0,
-                       false};
+                       false,
+                       ""};
+      // The Allan figure where the run has one (it is measured over the
+      // static windows, with its own interval), the solver's otherwise.
+      const NoiseFigure* use = nullptr;
       for (const NoiseFigure& f : noise)
-        if (f.name == kind.key && f.axis == axis) {
-          t.estimate = f.value / kind.unit_si;
-          t.sigma = f.sigma.value_or(0.0) / kind.unit_si;
-          break;
-        }
+        if (f.name == kind.key && f.axis == axis && (!use || f.source == "allan")) use = &f;
+      if (use) {
+        t.estimate = use->value / kind.unit_si;
+        t.sigma = use->sigma.value_or(0.0) / kind.unit_si;
+        t.figure_source = use->source;
+      }
       finish_term(t, a.k);
       a.terms.push_back(t);
     }
@@ -126,6 +132,7 @@ nlohmann::json acceptance_json(const Acceptance& a) {
                      {"unit", t.unit},
                      {"margin", t.estimate ? nlohmann::json(t.margin) : nlohmann::json(nullptr)},
                      {"pass", t.pass}});
+    if (!t.figure_source.empty()) terms.back()["source"] = t.figure_source;
   }
   return {{"format", "rig-acceptance/1"},
           {"k", a.k},
@@ -147,9 +154,10 @@ std::string acceptance_text(const Acceptance& a) {
   for (const auto& t : a.terms) {
     if (!t.pass) ++failed;
     if (t.estimate)
-      std::snprintf(line, sizeof line, "%-6s %-12s %14.6f %12.6f %12.6g %12.6f  %s\n",
+      std::snprintf(line, sizeof line, "%-6s %-12s %14.6f %12.6f %12.6g %12.6f  %s%s%s%s\n",
                     t.name.c_str(), t.unit.c_str(), *t.estimate, t.sigma.value_or(0.0), t.limit,
-                    t.margin, t.pass ? "PASS" : "FAIL");
+                    t.margin, t.pass ? "PASS" : "FAIL", t.figure_source.empty() ? "" : " (",
+                    t.figure_source.c_str(), t.figure_source.empty() ? "" : ")");
     else
       std::snprintf(line, sizeof line, "%-6s %-12s %14s %12s %12.6g %12s  FAIL (not measured)\n",
                     t.name.c_str(), t.unit.c_str(), "-", "-", t.limit, "-");
@@ -179,6 +187,7 @@ std::string acceptance_text(const nlohmann::json& doc) {
       term.limit = t.value("limit", 0.0);
       term.margin = t.contains("margin") && t["margin"].is_number() ? t["margin"].get<double>() : 0;
       term.pass = t.value("pass", false);
+      term.figure_source = t.value("source", "");
       a.terms.push_back(term);
     }
   } catch (const nlohmann::json::exception&) {

@@ -55,6 +55,9 @@ struct AcceptanceTerm {
   std::optional<double> estimate, sigma;  ///< engineering units; none = not measured
   double limit = 0, margin = 0;           ///< margin = limit - (|estimate| + k sigma)
   bool pass = false;
+  /// A measured noise figure's source: "allan" (the run's Allan deviation,
+  /// preferred) or "solver" (its noise density); "" otherwise.
+  std::string figure_source = {};
 };
 
 struct Acceptance {
@@ -65,7 +68,8 @@ struct Acceptance {
 };
 
 /// Checks every limited term and noise figure (a limited figure not
-/// measured fails). `value`, `sigma` and `noise` in SI.
+/// measured fails; a figure from the Allan deviation wins over the
+/// solver's density of the same name). `value`, `sigma` and `noise` in SI.
 Acceptance evaluate_acceptance(const AcceptanceLimits& limits, const ParamVec& value,
                                const ParamVec& sigma, const std::vector<NoiseFigure>& noise);
 
