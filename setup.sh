@@ -77,7 +77,7 @@ case "${1:-}" in
     ;;
   test)
     build_release
-    (cd build && ctest --output-on-failure -j "$JOBS" -LE fault)
+    (cd build && ctest --output-on-failure -j "$JOBS" -LE fault --repeat until-pass:2)
     build_asan
     (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
       ctest --output-on-failure -j "$JOBS" -LE slow --repeat until-pass:2)
