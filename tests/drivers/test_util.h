@@ -48,8 +48,14 @@ class PtyPair {
              (tag + "-" + std::to_string(getpid()) + "-" + std::to_string(++count()))) {}
   ~PtyPair() {
     if (pid_ > 0) {
+      // socat sometimes takes SIGTERM and stays in select() (seen once in
+      // ctest -j2, 9.5 min): SIGKILL after 2 s.
       kill(pid_, SIGTERM);
-      waitpid(pid_, nullptr, 0);
+      if (!wait_for([&] { return waitpid(pid_, nullptr, WNOHANG) == pid_; },
+                    std::chrono::seconds(2))) {
+        kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+      }
     }
     std::error_code ec;
     std::filesystem::remove_all(dir_, ec);
