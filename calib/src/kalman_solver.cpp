@@ -77,11 +77,9 @@ void require_kalman_terms(const TermSet& terms) {
   for (int i : terms.indices())
     if (!supported.contains(i)) refused.push_back(i);
   if (!refused.empty())
-    throw InputError(
-        "the Kalman method does not estimate " +
-        join_names(refused, std::vector<std::string>(kTermNames.begin(), kTermNames.end())) +
-        " yet (term set " + terms.str() + "; it estimates " + supported.str() +
-        "); leave them out of --terms or use --method systematic with --fix");
+    throw InputError("the Kalman method does not estimate " + join_names(refused, term_names()) +
+                     " yet (term set " + terms.str() + "; it estimates " + supported.str() +
+                     "); leave them out of --terms or use --method systematic with --fix");
 }
 
 KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
@@ -89,7 +87,7 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
   KalmanResult res;
   res.terms = opt.terms;
   res.estimated = opt.terms.indices();
-  const std::vector<std::string> all_names(kTermNames.begin(), kTermNames.end());
+  const std::vector<std::string> all_names = term_names();
   const int m = static_cast<int>(res.estimated.size());
   ExtendedErrors est(opt.initial);
   res.q = opt.q;

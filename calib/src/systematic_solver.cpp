@@ -18,6 +18,10 @@ std::vector<std::string> param_names() {
   return std::vector<std::string>(kParamNames.begin(), kParamNames.end());
 }
 
+std::vector<std::string> term_names() {
+  return std::vector<std::string>(kTermNames.begin(), kTermNames.end());
+}
+
 std::vector<StepObservation> observe_steps(const Run& run, const Compensator& comp,
                                            const StepOptions& opt, int threads) {
   const size_t n = run.steps.size();
@@ -88,7 +92,7 @@ SystematicResult solve_systematic(const Run& run, const SolveOptions& opt) {
     const TermGroup g = term_group(i);
     (g == TermGroup::lever || g == TermGroup::tGA ? refused : estimated).push_back(i);
   }
-  std::vector<std::string> all_names(kTermNames.begin(), kTermNames.end());
+  const std::vector<std::string> all_names = term_names();
   if (!refused.empty())
     throw InputError("the slope method cannot observe " + join_names(refused, all_names) +
                      " (term set " + opt.terms.str() +

@@ -100,5 +100,7 @@ std::string systematic_summary_json(const SystematicResult& r);
 
 /// Parameter names as strings (for messages).
 std::vector<std::string> param_names();
+/// The names of all kNumTerms terms as strings (for messages).
+std::vector<std::string> term_names();
 
 }  // namespace rig
