@@ -212,10 +212,16 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     const Mat3 S_inv = llt.solve(Mat3::Identity());
     const double nis = nu.dot(S_inv * nu);
     const size_t step_k = locate.at(s.t_s);
-    if (!std::isfinite(nis) || llt.info() != Eigen::Success)
-      throw InputError("steps.csv: step " + std::to_string(run.steps[step_k].step) +
-                       ": the Kalman filter diverged (non-finite innovation at t = " +
-                       std::to_string(s.t_s) + " s); check imu.csv there");
+    if (!std::isfinite(nis) || llt.info() != Eigen::Success) {
+      // The innovation test fired earlier in this pass: that is where it
+      // went wrong (the samples are finite: read_run checks them).
+      if (out.divergence) throw InputError(out.divergence->what);
+      throw InputError(
+          "steps.csv: step " + std::to_string(run.steps[step_k].step) +
+          ": the Kalman filter diverged (non-finite innovation at t = " + std::to_string(s.t_s) +
+          " s); the IMU moved on the table there, or the error model lacks a term "
+          "(try --terms)");
+    }
     nis_sum += nis;
     const size_t slot = static_cast<size_t>(out.updates) % window_nis.size();
     const size_t oldest = static_cast<size_t>(out.updates + 1) % window_nis.size();

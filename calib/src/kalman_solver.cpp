@@ -67,29 +67,23 @@ Observability observability_of(const TermMat& P, const TermVec& prior_sigma) {
   return o;
 }
 
-TermSet kalman_supported_terms() {
-  return TermSet().with(TermGroup::Ka2).with(TermGroup::gsens);
-}
-
-void require_kalman_terms(const TermSet& terms) {
-  const TermSet supported = kalman_supported_terms();
-  std::vector<int> refused;
-  for (int i : terms.indices())
-    if (!supported.contains(i)) refused.push_back(i);
-  if (!refused.empty())
-    throw InputError("the Kalman method does not estimate " + join_names(refused, term_names()) +
-                     " yet (term set " + terms.str() + "; it estimates " + supported.str() +
-                     "); leave them out of --terms or use --method systematic with --fix");
-}
-
 KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
-  require_kalman_terms(opt.terms);
   KalmanResult res;
   res.terms = opt.terms;
-  res.estimated = opt.terms.indices();
+  ExtendedErrors est(opt.initial);
+  // Pinned terms: compensated at their value, not in the state (zero prior).
+  std::vector<bool> fixed(kNumTerms, false);
+  for (const FixedTerm& f : opt.fixed) {
+    est.k[f.index] = f.value_si;
+    fixed[f.index] = true;
+  }
+  for (int i : opt.terms.indices())
+    if (!fixed[i]) res.estimated.push_back(i);
+  if (res.estimated.empty())
+    throw InputError("every term of the set " + opt.terms.str() +
+                     " is fixed; leave some to estimate");
   const std::vector<std::string> all_names = term_names();
   const int m = static_cast<int>(res.estimated.size());
-  ExtendedErrors est(opt.initial);
   res.q = opt.q;
   if (res.q.q_gyro.isZero() && res.q.q_accel.isZero()) {
     StepOptions so;
@@ -101,7 +95,8 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
   // Beyond the core the samples are compensated as a stream (the feedback
   // of every term): a copy of the run, refilled per pass. The core alone
   // is compensated per sample inside the pass, as before.
-  const bool stream = !opt.terms.is_core();
+  bool stream = !opt.terms.is_core();
+  for (int i = kNumParams; i < kNumTerms; ++i) stream = stream || est.k[i] != 0.0;
   Run work;
   if (stream) {
     work.info = run.info;
@@ -129,10 +124,12 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
     const KalmanPass pass = kalman_pass(stream ? work : run, comp, q, prior, po);
     res.observability = observability_of(pass.P, prior);
     if (res.observability.rank < m)
-      throw InputError("the run leaves " + join_names(res.observability.unobservable, all_names) +
-                       " unobservable (rank " + std::to_string(res.observability.rank) + " of " +
-                       std::to_string(m) + " for the Kalman filter, term set " + opt.terms.str() +
-                       "); add rotations that excite them or fix them from another source");
+      throw InputError(
+          "the run leaves " + join_names(res.observability.unobservable, all_names) +
+          " unobservable (rank " + std::to_string(res.observability.rank) + " of " +
+          std::to_string(m) + " for the Kalman filter, term set " + opt.terms.str() +
+          "); add rotations that excite them, or pin each with --fix NAME=VALUE (SI) from "
+          "another source");
     res.noise_model_factor = std::sqrt(pass.mean_nis);
     const double scale = std::max(1.0, res.noise_model_factor);
     const TermMat cov = scale * scale * pass.P;

@@ -53,11 +53,6 @@ int cmd_solve(const SolveArgs& a) {
     throw rig::InputError("--method " + a.method +
                           " solves the 21 core terms only; leave out --terms/--fix or use "
                           "--method systematic");
-  if (a.method == "kalman" && !fixed.empty())
-    throw rig::InputError(
-        "--method kalman does not take --fix yet; leave it out or use "
-        "--method systematic");
-  if (a.method == "kalman") rig::require_kalman_terms(terms);
   std::optional<rig::TermVec> truth;
   if (!a.truth.empty()) truth = rig::read_calibration(a.truth).all_errors().k;
   const auto t0 = Clock::now();
@@ -130,6 +125,7 @@ int cmd_solve(const SolveArgs& a) {
     opt.max_iterations = a.iterations;
     opt.threads = a.threads;
     opt.terms = terms;
+    opt.fixed = fixed;
     if (!a.quiet)
       opt.progress = [](int it, double worst) {
         std::fprintf(stderr, "rigcal: pass %d: largest update %.3g sigma\n", it, worst);
@@ -196,9 +192,10 @@ Command add_solve_command(CLI::App& app) {
       ->check(CLI::IsMember({"systematic", "separated", "kalman"}));
   solve->add_option("--iterations", a->iterations, "maximum iterations (systematic, kalman)")
       ->check(CLI::Range(1, 50));
-  solve->add_option("--terms", a->terms,
-                    "term set to estimate: core, Ka2, lever, tGA, gsens, all joined with + "
-                    "(e.g. core+Ka2; systematic; kalman: core, Ka2, gsens)");
+  solve->add_option(
+      "--terms", a->terms,
+      "term set to estimate: core, Ka2, lever, tGA, gsens, all joined with + "
+      "(e.g. core+Ka2; the slope method refuses lever and tGA unless --fix pins them)");
   solve->add_option("--fix", a->fix,
                     "NAME=VALUE (SI): pin a term instead of estimating it; repeatable "
                     "(e.g. --fix tGA=0.0005)");

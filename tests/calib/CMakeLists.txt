@@ -20,6 +20,7 @@ add_executable(kalman_tests kalman_test.cpp)
 target_link_libraries(kalman_tests PRIVATE rig_calib rig_studies rig_sim GTest::gtest
                                            GTest::gtest_main)
 target_compile_definitions(kalman_tests PRIVATE RIG_TEST_DATA_DIR="${RIG_TEST_DATA_DIR}"
+                                                RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 RIG_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 gtest_discover_tests(kalman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS slow)
 

@@ -4,6 +4,7 @@
 // terms it cannot observe, and `rigcal solve --terms/--fix` exit codes.
 #include <gtest/gtest.h>
 
+#include "rig/calib/navigator.h"
 #include "rig/calib/report.h"
 #include "rig/calib/systematic_solver.h"
 #include "rig/proto/run_format.h"
@@ -155,6 +156,59 @@ TEST(SlopeMethod, RefusesLeverAndTgaUnlessFixed) {
     EXPECT_NEAR(r.estimate_all.k[i], s.extended[i], 1e-3 * std::abs(s.extended[i]))
         << kTermNames[i];
   EXPECT_EQ(r.estimate_all.k[tGA], s.extended[tGA]);
+}
+
+// GIVEN a noise-free run with the paper's core errors (gyro misalignments of
+//       5 arcmin) and the navgrade-extended lever arms, moved at 10 deg/s
+//       (position moves at 20 deg/s per axis, 28 deg/s in all), and the
+//       same run without any error
+// WHEN the first is compensated with its true errors and both are navigated
+// THEN the velocities agree to 2e-5 m/s all along: the lever arms'
+//      centripetal term is taken with the gyro-compensated rate (with the
+//      raw rate, 0.3 % of it stayed in: 1.6e-4 m/s); what remains is the
+//      one-sample doublet at each start and end of an acceleration
+//      (~4e-6 m/s; the change of rate is taken from the neighbours)
+TEST(CompensateSamples, LeverArmsTakeTheGyroCompensatedRate) {
+  auto scenario = [](bool errors) {
+    sim::Scenario s = noise_free_with(false, errors, false);
+    if (!errors) s.errors = ImuErrors{};
+    s.imu_rate_hz = 200;
+    s.timing.align_s = s.timing.dwell_s = 20;
+    s.timing.rate_radps = 10 * kDeg;
+    s.timing.accel_radps2 = 10 * kDeg;
+    for (auto& a : s.axes) {
+      a.max_rate_radps = 20 * kDeg;
+      a.max_accel_radps2 = 10 * kDeg;
+    }
+    return s;
+  };
+  const sim::Scenario with = scenario(true);
+  const rig::Run measured = emulate(with, 1), ideal = emulate(scenario(false), 1);
+  ASSERT_EQ(measured.imu.size(), ideal.imu.size());
+  std::vector<ImuSample> comp = measured.imu;
+  compensate_samples(with.true_errors(), first_prev_t(measured), comp);
+  NavigatorConfig cfg;
+  cfg.site = measured.info.site;
+  // The largest velocity difference of the navigated streams.
+  auto worst_velocity_mps = [&](const std::vector<ImuSample>& x) {
+    Navigator a(cfg), b(cfg);
+    a.start(Mat3::Identity());
+    b.start(Mat3::Identity());
+    double prev = first_prev_t(measured), worst = 0;
+    for (size_t k = 0; k < x.size(); ++k) {
+      const double dt = x[k].t_s - prev;
+      prev = x[k].t_s;
+      a.update(x[k].dtheta_b, x[k].dv_b, dt);
+      b.update(ideal.imu[k].dtheta_b, ideal.imu[k].dv_b, dt);
+      worst = std::max(worst, (a.v_n() - b.v_n()).cwiseAbs().maxCoeff());
+    }
+    return worst;
+  };
+  EXPECT_LT(worst_velocity_mps(comp), 2e-5);
+  // AND the lever arms were there to remove: the core alone leaves 50x more
+  std::vector<ImuSample> core_only = measured.imu;
+  compensate_samples(ExtendedErrors(with.errors), first_prev_t(measured), core_only);
+  EXPECT_GT(worst_velocity_mps(core_only), 1e-3);
 }
 
 // The slope sensitivities of the extended columns against numeric ones:

@@ -412,17 +412,72 @@ TEST(Kalman, NoisyKa2RunErrorsWithinPredictedSigma) {
   }
 }
 
-// GIVEN a term set with lever arms and tGA THEN solve_kalman refuses
-//       naming them (not estimated by the Kalman method yet), and
-//       `rigcal solve --method kalman` exits 2 with that message; with
-//       core+Ka2 it writes calibration.json with the set's terms
-TEST(Kalman, RefusesLeverAndTgaAndRigcalWritesKa2) {
+/// The noise-free extended run with the lever arms and tGA: the
+/// navgrade-extended magnitudes on 20-s windows at 200 Hz, rotations at
+/// 10 deg/s and 10 deg/s^2 (the lever arms and tGA act only while turning).
+sim::Scenario noise_free_lever_tga() {
   sim::Scenario s = noise_free_extended(false);
+  s.imu_rate_hz = 200;
   s.timing.align_s = s.timing.dwell_s = 20;
+  s.timing.rate_radps = 10 * kDeg;
+  s.timing.accel_radps2 = 10 * kDeg;
+  for (auto& a : s.axes) {
+    a.max_rate_radps = 20 * kDeg;
+    a.max_accel_radps2 = 10 * kDeg;
+  }
+  s.extended.segment<3>(Lyx) = Vec3(0.012, -0.008, 0.015);
+  s.extended.segment<3>(Lzx) = Vec3(-0.010, 0.020, 0.009);
+  s.extended[tGA] = 0.5e-3;
+  return s;
+}
+
+// GIVEN a noise-free run with Ka2, the inner lever arms and tGA
+// WHEN solved by the Kalman method with core+Ka2+lever+tGA
+// THEN all 31 terms are recovered (core within the noise-free figures, the
+//      others to 1e-3 of their value) and the innovation test passes; the
+//      core+Ka2 set alone is refused there (the lever arms and tGA move the
+//      velocity in every rotation)
+TEST(Kalman, NoiseFreeRecoversLeverArmsAndTga) {
+  const sim::Scenario s = noise_free_lever_tga();
+  const rig::Run run = emulate(s, 5);
   KalmanSolveOptions opt;
   opt.terms = TermSet::parse("core+Ka2+lever+tGA");
-  const std::string e = rig::test::input_error_of([&] { solve_kalman(emulate(s, 5), opt); });
-  EXPECT_NE(e.find("does not estimate Lyx, Lyy, Lyz, Lzx, Lzy, Lzz, tGA"), std::string::npos) << e;
+  const KalmanResult r = solve_kalman(run, opt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimated.size(), 31u);
+  EXPECT_EQ(r.observability.rank, 31);
+  expect_noise_free_recovery(r, s);
+  opt.terms = TermSet::parse("core+Ka2");
+  const std::string e = rig::test::input_error_of([&] { solve_kalman(run, opt); });
+  EXPECT_NE(e.find("the error model lacks a term (try --terms)"), std::string::npos) << e;
+}
+
+// GIVEN sim/scenarios/navgrade-extended.toml (paper noise, Ka2, lever arms,
+//       tGA, 10 deg/s rotations) on 60-s windows
+// WHEN solved with core+Ka2+lever+tGA (a few seeds)
+// THEN every error of the 31 terms is within 4.5 predicted sigmas
+TEST(Kalman, NoisyNavgradeExtendedErrorsWithinPredictedSigma) {
+  sim::Scenario s = sim::read_scenario_file(RIG_SOURCE_DIR "/sim/scenarios/navgrade-extended.toml");
+  s.timing.align_s = s.timing.dwell_s = 60;
+  const TermVec truth = s.true_errors().k;
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::parse("core+Ka2+lever+tGA");
+  for (uint64_t seed : {41u, 42u, 43u}) {
+    const KalmanResult r = solve_kalman(emulate(s, seed), opt);
+    ASSERT_TRUE(r.converged) << "seed " << seed;
+    for (int i : r.estimated)
+      EXPECT_LT(std::abs(r.estimate_all.k[i] - truth[i]), 4.5 * r.sigma_all[i])
+          << "seed " << seed << " " << kTermNames[i];
+  }
+}
+
+// GIVEN a recorded noise-free run with lever arms and tGA
+// THEN `rigcal solve --method kalman --terms core+Ka2+lever+tGA` writes
+//      calibration.json with the set, its terms and their covariance, and
+//      with --fix the pinned term at its value; an unknown token exits 2
+//      naming it
+TEST(Kalman, RigcalWritesLeverArmsAndTga) {
+  const sim::Scenario s = noise_free_lever_tga();
   const fs::path dir = rig::test::temp_dir("kalman-terms");
   {
     sim::FileRunSink sink(dir);
@@ -430,18 +485,28 @@ TEST(Kalman, RefusesLeverAndTgaAndRigcalWritesKa2) {
   }
   const std::string solve =
       std::string(RIG_BIN_DIR) + "/rigcal solve -q --method kalman " + dir.string();
-  auto r = rig::test::run_command(solve + " --terms core+tGA");
+  auto r = rig::test::run_command(solve + " --terms core+lever+tGAx");
   EXPECT_EQ(r.exit_code, 2) << r.output;
-  EXPECT_NE(r.output.find("does not estimate tGA"), std::string::npos) << r.output;
-  r = rig::test::run_command(solve + " --fix tGA=0");
-  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown term 'tGAx'"), std::string::npos) << r.output;
   const fs::path out = dir / "calibration.json";
-  r = rig::test::run_command(solve + " --terms core+Ka2 -o " + out.string());
+  r = rig::test::run_command(solve + " --terms core+Ka2+lever+tGA -o " + out.string());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   const Calibration c = read_calibration(out);
   EXPECT_EQ(c.method, "kalman");
-  EXPECT_EQ(c.terms.str(), "core+Ka2");
-  for (int i = Ka2x; i <= Ka2z; ++i)
-    EXPECT_NEAR(c.extended[i], s.extended[i], 0.05 * std::abs(s.extended[i])) << kTermNames[i];
+  EXPECT_EQ(c.terms.str(), "core+Ka2+lever+tGA");
+  EXPECT_EQ(c.covariance.rows(), 31);
+  for (int i = Ka2x; i <= tGA; ++i)
+    EXPECT_NEAR(c.extended[i], s.extended[i], 1e-3 * std::abs(s.extended[i])) << kTermNames[i];
+  // AND --fix pins a term: written at its value with sigma 0, out of the
+  // covariance, the others still recovered
+  r = rig::test::run_command(solve + " --terms core+Ka2+lever+tGA --fix tGA=0.0005 -o " +
+                             out.string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const Calibration f = read_calibration(out);
+  EXPECT_EQ(f.extended[tGA], 0.0005);
+  EXPECT_EQ(f.extended_sigma[tGA], 0.0);
+  EXPECT_EQ(f.covariance.rows(), 30);
+  for (int i = Lyx; i <= Lzz; ++i)
+    EXPECT_NEAR(f.extended[i], s.extended[i], 1e-3 * std::abs(s.extended[i])) << kTermNames[i];
   fs::remove_all(dir);
 }

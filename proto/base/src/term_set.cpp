@@ -235,8 +235,17 @@ void compensate_samples(const ExtendedErrors& e, double first_prev_t_s, std::spa
   const Mat3 Gg = e.Gg();
   const Compensator core(e.core());
   const Mat3 Ma = Mat3::Identity() + e.core().dMa();
-  Vec3 w_prev = Vec3::Zero(), w_cur = dt_of(0) > 0 ? Vec3(s[0].dtheta_b / dt_of(0)) : Vec3::Zero();
-  w_prev = w_cur;
+  // The body rate of sample k for the lever arms: its gyro errors removed
+  // (a 5-arcmin misalignment left in w moves the centripetal term by 0.3 %),
+  // g-sensitivity with the measured force (its error is 2nd order). Read
+  // before sample k is overwritten.
+  auto rate_of = [&](size_t k) -> Vec3 {
+    const double d = dt_of(k);
+    if (!(d > 0)) return Vec3::Zero();
+    return core.dtheta(s[k].dtheta_b - Gg * s[k].dv_b, d) / d;
+  };
+  Vec3 w_cur = rate_of(0);
+  Vec3 w_prev = w_cur;
   for (size_t k = 0; k < n; ++k) {
     const double dt = dt_of(k);
     if (!(dt > 0)) continue;
@@ -250,7 +259,7 @@ void compensate_samples(const ExtendedErrors& e, double first_prev_t_s, std::spa
     }
     if (lever) {
       const double dt_next = k + 1 < n ? dt_of(k + 1) : dt;
-      const Vec3 w_next = k + 1 < n && dt_next > 0 ? Vec3(s[k + 1].dtheta_b / dt_next) : w_cur;
+      const Vec3 w_next = k + 1 < n && dt_next > 0 ? rate_of(k + 1) : w_cur;
       // Change of w across this interval: half the centred difference of
       // the interval means (the means sit at the interval centres).
       const Vec3 dw = 0.5 * (w_next - w_prev);

@@ -23,9 +23,11 @@ struct KalmanSolveOptions {
   int max_iterations = 8;
   double tolerance_sigma = 0.05;
   ImuErrors initial;  ///< starting estimate of the core (the other terms start at zero)
-  /// The terms estimated: core, Ka2 and gsens (kalman_supported_terms());
-  /// lever and tGA are refused.
+  /// The terms estimated: any set (core, Ka2, lever, tGA, gsens).
   TermSet terms;
+  /// Terms pinned to a known value (`--fix`): compensated, not estimated,
+  /// written with sigma 0 and left out of the covariance.
+  std::vector<FixedTerm> fixed;
   /// First pass's prior (SI), for the terms in `terms` (the others ignored).
   TermVec prior_sigma = kalman_default_prior_sigma(TermSet::all());
   /// Later passes centre the prior on the last estimate with this many of
@@ -53,11 +55,6 @@ struct Observability {
 /// over the terms in the state, `unobservable` holds TermVec indices.
 Observability observability_of(const TermMat& P, const TermVec& prior_sigma);
 
-/// The term groups the Kalman method estimates today.
-TermSet kalman_supported_terms();
-/// Throws InputError naming the terms of `terms` outside them.
-void require_kalman_terms(const TermSet& terms);
-
 struct KalmanResult {
   ImuErrors estimate;                    ///< SI (the core part of estimate_all)
   ParamVec sigma;                        ///< predicted 1-sigma, SI
@@ -81,8 +78,7 @@ struct KalmanResult {
 };
 
 /// Throws InputError naming the terms the run leaves unobservable, the
-/// step where the filter diverged, or the terms of the set it cannot
-/// estimate yet (outside kalman_supported_terms()).
+/// step where the filter diverged.
 KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt = {});
 
 /// Diagnostics for calibration.json's extra keys (method "kalman").
