@@ -412,6 +412,51 @@ TEST(Kalman, NoisyKa2RunErrorsWithinPredictedSigma) {
   }
 }
 
+// GIVEN the paper's noise with the navgrade-extended Ka2 at other sites,
+//       rates, windows and IMU rates (equator, 85 deg N, 45 deg S; 1-15
+//       deg/s; 30-120 s; 50-400 Hz)
+// WHEN solved by both estimators with core+Ka2
+// THEN every one of the 24 terms is within 4.5 sigma of its truth (a
+//      40-case sweep of the same grid: worst 3.6 sigma)
+TEST(Kalman, BothEstimatorsRecoverKa2AtOtherSitesRatesAndWindows) {
+  struct Case {
+    double lat_deg, rate_dps, window_s, imu_hz;
+  };
+  for (const Case& c : {Case{2, 15, 30, 400}, Case{85, 1, 30, 50}, Case{-45, 5, 120, 50}}) {
+    sim::Scenario s = sim::paper_scenario();
+    s.site.latitude_rad = c.lat_deg * kDeg;
+    s.timing.rate_radps = c.rate_dps * kDeg;
+    s.timing.accel_radps2 = std::max(c.rate_dps, 5.0) * kDeg;
+    for (auto& a : s.axes) {
+      a.max_rate_radps = 20 * kDeg;
+      a.max_accel_radps2 = 20 * kDeg;
+    }
+    s.timing.align_s = s.timing.dwell_s = c.window_s;
+    s.imu_rate_hz = c.imu_hz;
+    s.extended[Ka2x] = 20 * kMicroGPerG2;
+    s.extended[Ka2y] = -15 * kMicroGPerG2;
+    s.extended[Ka2z] = 25 * kMicroGPerG2;
+    const TermVec truth = s.true_errors().k;
+    const rig::Run run = emulate(s, 101);
+    const std::string where = "latitude " + std::to_string(c.lat_deg) + " deg, " +
+                              std::to_string(c.rate_dps) + " deg/s: ";
+    SolveOptions so;
+    so.terms = TermSet::parse("core+Ka2");
+    const SystematicResult slope = solve_systematic(run, so);
+    ASSERT_TRUE(slope.converged) << where;
+    KalmanSolveOptions ko;
+    ko.terms = so.terms;
+    const KalmanResult kal = solve_kalman(run, ko);
+    ASSERT_TRUE(kal.converged) << where;
+    for (int i : so.terms.indices()) {
+      EXPECT_LT(std::abs(slope.estimate_all.k[i] - truth[i]), 4.5 * slope.sigma_all[i])
+          << where << "slope " << kTermNames[i];
+      EXPECT_LT(std::abs(kal.estimate_all.k[i] - truth[i]), 4.5 * kal.sigma_all[i])
+          << where << "kalman " << kTermNames[i];
+    }
+  }
+}
+
 /// The noise-free extended run with the lever arms and tGA: the
 /// navgrade-extended magnitudes on 20-s windows at 200 Hz, rotations at
 /// 10 deg/s and 10 deg/s^2 (the lever arms and tGA act only while turning).
