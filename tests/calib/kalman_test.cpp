@@ -457,11 +457,12 @@ TEST(Kalman, BothEstimatorsRecoverKa2AtOtherSitesRatesAndWindows) {
   }
 }
 
-/// The noise-free extended run with the lever arms and tGA: the
-/// navgrade-extended magnitudes on 20-s windows at 200 Hz, rotations at
-/// 10 deg/s and 10 deg/s^2 (the lever arms and tGA act only while turning).
-sim::Scenario noise_free_lever_tga() {
-  sim::Scenario s = noise_free_extended(false);
+/// The noise-free run with every extended term: the navgrade-extended Ka2,
+/// lever arms and tGA and (gsens) the g-sensitivity above, on 20-s windows
+/// at 200 Hz, rotations at 10 deg/s and 10 deg/s^2 (the lever arms and tGA
+/// act only while turning).
+sim::Scenario noise_free_lever_tga(bool gsens = false) {
+  sim::Scenario s = noise_free_extended(gsens);
   s.imu_rate_hz = 200;
   s.timing.align_s = s.timing.dwell_s = 20;
   s.timing.rate_radps = 10 * kDeg;
@@ -476,23 +477,24 @@ sim::Scenario noise_free_lever_tga() {
   return s;
 }
 
-// GIVEN a noise-free run with Ka2, the inner lever arms and tGA
-// WHEN solved by the Kalman method with core+Ka2+lever+tGA
-// THEN all 31 terms are recovered (core within the noise-free figures, the
+// GIVEN a noise-free run with every extended term: Ka2, the inner lever
+//       arms, tGA and the g-sensitivity
+// WHEN solved by the Kalman method with all terms
+// THEN all 40 are recovered (core within the noise-free figures, the
 //      others to 1e-3 of their value) and the innovation test passes; the
-//      core+Ka2 set alone is refused there (the lever arms and tGA move the
+//      core+Ka2+gsens set is refused there (the lever arms and tGA move the
 //      velocity in every rotation)
-TEST(Kalman, NoiseFreeRecoversLeverArmsAndTga) {
-  const sim::Scenario s = noise_free_lever_tga();
+TEST(Kalman, NoiseFreeRecoversEveryExtendedTerm) {
+  const sim::Scenario s = noise_free_lever_tga(true);
   const rig::Run run = emulate(s, 5);
   KalmanSolveOptions opt;
-  opt.terms = TermSet::parse("core+Ka2+lever+tGA");
+  opt.terms = TermSet::parse("all");
   const KalmanResult r = solve_kalman(run, opt);
   ASSERT_TRUE(r.converged);
-  EXPECT_EQ(r.estimated.size(), 31u);
-  EXPECT_EQ(r.observability.rank, 31);
+  EXPECT_EQ(r.estimated.size(), 40u);
+  EXPECT_EQ(r.observability.rank, 40);
   expect_noise_free_recovery(r, s);
-  opt.terms = TermSet::parse("core+Ka2");
+  opt.terms = TermSet::parse("core+Ka2+gsens");
   const std::string e = rig::test::input_error_of([&] { solve_kalman(run, opt); });
   EXPECT_NE(e.find("the error model lacks a term (try --terms)"), std::string::npos) << e;
 }
