@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "rig/calib/kalman_solver.h"
 #include "rig/calib/step_observation.h"
 #include "rig/calib/systematic_solver.h"
 
@@ -186,6 +187,15 @@ std::vector<std::string> solve_problems(const SystematicResult& r) {
     p.push_back("noise-model factor " + fmt(r.noise_model_factor) + " above " +
                 fmt(kMaxNoiseModelFactor) +
                 ": the Y2 residuals are far larger than the sensor noise explains");
+  return p;
+}
+
+std::vector<std::string> solve_problems(const KalmanResult& r) {
+  std::vector<std::string> p;
+  if (!r.converged)
+    p.push_back("the Kalman filter's feedback iterations did not converge in " +
+                std::to_string(r.iterations) + " passes (last update " +
+                fmt(r.update_over_sigma.empty() ? 0.0 : r.update_over_sigma.back()) + " sigma)");
   return p;
 }
 

@@ -139,9 +139,7 @@ int cmd_solve(const SolveArgs& a) {
     const double t_solve = seconds_since(t1);
     cal = rig::kalman_calibration(r);
     extra.update(nlohmann::json::parse(rig::kalman_summary_json(r)));
-    if (!r.converged)
-      problems.push_back("the Kalman filter's feedback iterations did not converge in " +
-                         std::to_string(r.iterations) + " passes");
+    for (const auto& p : rig::solve_problems(r)) problems.push_back(p);
     if (!a.quiet)
       std::fprintf(stderr,
                    "rigcal: %s after %d pass(es), solve %.2f s; rank %d, condition %.4g, "

@@ -1,6 +1,8 @@
 #include "rig/daemon/config.h"
 
 #include <toml++/toml.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -12,6 +14,7 @@
 #include "rig/base/host_port.h"
 #include "rig/base/input_error.h"
 #include "rig/base/toml_section.h"
+#include "rig/calib/kalman_solver.h"
 #include "rig/daemon/plan_store.h"
 #include "rig/daemon/tls.h"
 #include "rig/drivers/transport_spec.h"
@@ -274,17 +277,71 @@ Config parse_config(const std::string& text, const std::string& where) {
     TomlSection s = section(root, "calibration", where);
     std::string terms = c.calibration_terms.str();
     str(s, "terms", terms);
+    const std::optional<std::string> method = s.string("method");
+    const toml::array* methods = s.array("methods");
     s.finish();
     try {
       c.calibration_terms = TermSet::parse(terms, "terms");
     } catch (const InputError& e) {
       s.fail("terms", std::string("= \"") + terms + "\": " + e.what());
     }
-    if (c.calibration_terms.has(TermGroup::lever) || c.calibration_terms.has(TermGroup::tGA))
+    if (method && methods)
+      s.fail("methods",
+             "is set together with method; keep one (method = \"kalman\" for one estimator, "
+             "methods = [\"kalman\", \"systematic\"] for several, the first writing "
+             "calibration.json)");
+    const char* known =
+        "use \"systematic\" (the slope method) or \"kalman\" (the Kalman "
+        "filter over all samples)";
+    if (method) {
+      if (*method != "systematic" && *method != "kalman")
+        s.fail("method", "= \"" + *method + "\" is unknown; " + known);
+      c.calibration_methods = {*method};
+    }
+    if (methods) {
+      c.calibration_methods.clear();
+      for (const toml::node& n : *methods) {
+        const std::optional<std::string> m = n.value<std::string>();
+        if (!n.is_string() || !m)
+          s.fail("methods", "must hold strings, e.g. [\"kalman\", \"systematic\"]");
+        if (*m != "systematic" && *m != "kalman")
+          s.fail("methods", "holds \"" + *m + "\", which is unknown; " + known);
+        if (std::find(c.calibration_methods.begin(), c.calibration_methods.end(), *m) !=
+            c.calibration_methods.end())
+          s.fail("methods", "names \"" + *m + "\" twice; name each estimator once");
+        c.calibration_methods.push_back(*m);
+      }
+      if (c.calibration_methods.empty())
+        s.fail("methods",
+               "is empty; name at least one estimator (\"systematic\" or \"kalman\") or "
+               "remove it for the default, systematic");
+    }
+    const auto uses = [&](const char* m) {
+      return std::find(c.calibration_methods.begin(), c.calibration_methods.end(), m) !=
+             c.calibration_methods.end();
+    };
+    const char* supported = "use core, core+Ka2, core+gsens or core+Ka2+gsens";
+    if (uses("systematic") &&
+        (c.calibration_terms.has(TermGroup::lever) || c.calibration_terms.has(TermGroup::tGA)))
       s.fail("terms", "= \"" + terms +
                           "\": the end-of-run slope method cannot observe lever or tGA (they act "
-                          "only while the table turns); use core, core+Ka2, core+gsens or "
-                          "core+Ka2+gsens");
+                          "only while the table turns); " +
+                          supported);
+    if (uses("kalman")) {
+      std::string refused;
+      const TermSet ok = kalman_supported_terms();
+      for (int g = 0; g < kNumTermGroups; ++g) {
+        const auto group = static_cast<TermGroup>(g);
+        if (c.calibration_terms.has(group) && !ok.has(group))
+          refused += (refused.empty() ? "" : " and ") + std::string(kTermGroups[g].token);
+      }
+      if (!refused.empty())
+        s.fail("terms", "= \"" + terms + "\": the Kalman method does not estimate " + refused +
+                            " yet (with them its innovations in the rotations stay several times "
+                            "their prediction, so the innovation test would refuse every run; "
+                            "calib/README.md \"Kalman estimator\"); " +
+                            supported);
+    }
   }
   {
     TomlSection s = section(root, "log", where);

@@ -1,9 +1,11 @@
 #include "rig/daemon/run_solve.h"
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 
 #include "rig/calib/figures.h"
+#include "rig/calib/kalman_solver.h"
 #include "rig/calib/report.h"
 #include "rig/calib/report_html.h"
 #include "rig/calib/run_figures.h"
@@ -47,18 +49,60 @@ std::string report_figures(const Run& run, const fs::path& dir, const std::strin
 
 namespace {
 
-/// calibration.json (systematic, with the separated solution beside it)
-/// and report.txt with its figures, for a result that passed the checks.
-void write_calibration_and_report(const Run& run, const SystematicResult& sys, const fs::path& dir,
+/// One estimator's solution of the run: its calibration record, its
+/// diagnostics (calibration.json's extra keys), the report's heading and
+/// the quality checks' problems.
+struct MethodSolution {
+  std::string method;
+  Calibration cal;
+  json summary;
+  std::string heading;
+  std::vector<std::string> problems;
+};
+
+MethodSolution solve_with(const Run& run, const std::string& method, const TermSet& terms) {
+  MethodSolution m;
+  m.method = method;
+  char b[160];
+  if (method == "kalman") {
+    KalmanSolveOptions ko;
+    ko.threads = 2;
+    ko.terms = terms;
+    const KalmanResult k = solve_kalman(run, ko);
+    m.cal = kalman_calibration(k);
+    m.summary = json::parse(kalman_summary_json(k));
+    m.problems = solve_problems(k);
+    std::snprintf(b, sizeof b, "%d passes, rank %d, condition %.4g, noise-model factor %.2f",
+                  k.iterations, k.observability.rank, k.observability.condition,
+                  k.noise_model_factor);
+  } else {
+    SolveOptions so;
+    so.threads = 2;
+    so.terms = terms;
+    const SystematicResult sys = solve_systematic(run, so);
+    m.cal = systematic_calibration(sys, "systematic");
+    m.summary = json::parse(systematic_summary_json(sys));
+    m.problems = solve_problems(sys);
+    std::snprintf(b, sizeof b, "%d iterations, rank %d, condition %.4g, noise-model factor %.2f",
+                  sys.iterations, sys.rank, sys.condition, sys.noise_model_factor);
+  }
+  m.heading = method + " calibration (" + std::to_string(run.steps.size()) + " steps, " + b +
+              ", terms " + terms.str() + ")";
+  return m;
+}
+
+/// calibration.json (the first method's, the other methods' and the
+/// separated solution beside it) and report.txt with its figures, for a
+/// result that passed the checks.
+void write_calibration_and_report(const Run& run, const MethodSolution& first, const json& others,
+                                  const std::string& others_report, const fs::path& dir,
                                   const std::string& id) {
-  const Calibration cal = systematic_calibration(sys, "systematic");
-  json extra = json::parse(systematic_summary_json(sys));
+  json extra = first.summary;
   extra["run"] = id;
   extra["steps"] = run.steps.size();
-  std::string report = "rigd run " + id + ": systematic calibration (" +
-                       std::to_string(run.steps.size()) + " steps, " +
-                       std::to_string(sys.iterations) + " iterations, terms " + sys.terms.str() +
-                       ")\n" + calibration_table(cal) + "\n";
+  for (const auto& [k, v] : others.items()) extra[k] = v;
+  std::string report = "rigd run " + id + ": " + first.heading + "\n" +
+                       calibration_table(first.cal) + "\n" + others_report;
   try {
     const SeparatedResult sep = solve_separated(run);
     Calibration sep_cal;
@@ -73,7 +117,7 @@ void write_calibration_and_report(const Run& run, const SystematicResult& sys, c
     extra["separated"] = {{"error", e.what()}};
     report += std::string("separated calibration: not possible: ") + e.what() + "\n";
   }
-  write_calibration(dir / "calibration.json", cal, extra.dump());
+  write_calibration(dir / "calibration.json", first.cal, extra.dump());
   report += report_figures(run, dir, id);
   {
     std::ofstream o(dir / "report.txt");
@@ -105,11 +149,13 @@ void write_html_report(const Run& run, const fs::path& dir, const json& result,
 /// rotations ..." -> "the run was aborted after N of M steps: the steps
 /// recorded leave X unobservable (rank R of 21 from N steps); ...".
 std::string aborted_run_problem(std::string problem, int recorded, int planned) {
-  static constexpr std::string_view kPlanLeaves = "the plan leaves ";
-  if (problem.rfind(kPlanLeaves, 0) == 0) {
-    problem = "the steps recorded leave " + problem.substr(kPlanLeaves.size());
+  // "the plan leaves" (slope method), "the run leaves" (Kalman method).
+  for (const std::string_view leaves : {"the plan leaves ", "the run leaves "}) {
+    if (problem.rfind(leaves, 0) != 0) continue;
+    problem = "the steps recorded leave " + problem.substr(leaves.size());
     problem = problem.substr(0, problem.find("; add rotations")) +
               "; the whole plan observes them: run it again to calibrate";
+    break;
   }
   return "the run was aborted after " + std::to_string(recorded) + " of " +
          std::to_string(planned) + " steps: " + problem;
@@ -118,17 +164,18 @@ std::string aborted_run_problem(std::string problem, int recorded, int planned) 
 }  // namespace
 
 json solve_run_directory(const fs::path& dir, const std::string& id, int steps_planned,
-                         const TermSet& terms,
+                         const RunSolveSettings& settings,
                          const std::function<void(json& result, const Run& run)>& before_html,
                          const std::string& records_url) {
   json result = {{"solve", "failed"}};
   try {
+    if (settings.methods.empty()) throw InputError("no calibration method configured");
+    const std::string& method = settings.methods.front();
+    result["solve_method"] = method;
+    result["solve_terms"] = settings.terms.str();
     const Run run = read_run(dir);
     result["imu_samples"] = run.imu.size();
     if (run.steps.empty()) throw InputError("no completed step to solve");
-    SolveOptions so;
-    so.threads = 2;
-    so.terms = terms;
     const auto t0 = std::chrono::steady_clock::now();
     // The same quality gate as `rigcal solve` (calib/README.md "Quality
     // checks"): outlier samples, no convergence or a noise-model factor
@@ -140,25 +187,46 @@ json solve_run_directory(const fs::path& dir, const std::string& id, int steps_p
     if (outliers.size() > kOutliersListed)
       problems.push_back("... and " + std::to_string(outliers.size() - kOutliersListed) +
                          " more outliers");
-    const SystematicResult sys = [&] {
+    const MethodSolution first = [&] {
       try {
-        return solve_systematic(run, so);
+        return solve_with(run, method, settings.terms);
       } catch (const InputError& e) {
         const int recorded = static_cast<int>(run.steps.size());
         if (recorded >= steps_planned) throw;
         throw InputError(aborted_run_problem(e.what(), recorded, steps_planned));
       }
     }();
+    for (const auto& p : first.problems) problems.push_back(p);
+    // The other methods, beside the first: their failure or problems are
+    // noted with them and do not refuse the first one's calibration.
+    json others = json::object();
+    std::string others_report;
+    for (size_t i = 1; i < settings.methods.size() && problems.empty(); ++i) {
+      const std::string& m = settings.methods[i];
+      try {
+        const MethodSolution o = solve_with(run, m, settings.terms);
+        json j = json::parse(calibration_json_text(o.cal, o.summary.dump()));
+        if (!o.problems.empty()) j["problems"] = o.problems;
+        others[m] = j;
+        others_report += o.heading + ", beside it\n" + calibration_table(o.cal);
+        for (const auto& p : o.problems) others_report += "  not fit to use: " + p + "\n";
+        others_report += "\n";
+      } catch (const std::exception& e) {
+        others[m] = {{"error", e.what()}};
+        others_report += m + " calibration: not possible: " + e.what() + "\n\n";
+      }
+    }
     const double solve_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    for (const auto& p : solve_problems(sys)) problems.push_back(p);
     if (!problems.empty()) {
-      std::string report = "rigd run " + id + ": calibration refused by the quality checks:\n";
+      std::string report =
+          "rigd run " + id + ": " + method + " calibration refused by the quality checks:\n";
       for (const auto& p : problems) report += "  " + p + "\n";
       report +=
           "no calibration.json written; inspect the recording, or solve it with\n"
           "  rigcal solve " +
-          dir.string() +
+          dir.string() + " --method " + method +
+          (settings.terms.is_core() ? "" : " --terms " + settings.terms.str()) +
           " --force -o calibration.json\n"
           "to write it anyway, marked \"forced\"\n";
       std::ofstream(dir / "report.txt") << report;
@@ -166,7 +234,7 @@ json solve_run_directory(const fs::path& dir, const std::string& id, int steps_p
       result["solve_s"] = solve_s;
       result["solve_problems"] = problems;
     } else {
-      write_calibration_and_report(run, sys, dir, id);
+      write_calibration_and_report(run, first, others, others_report, dir, id);
       result["solve"] = "done";
       result["solve_s"] = solve_s;
     }

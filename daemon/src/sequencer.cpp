@@ -590,7 +590,7 @@ void Sequencer::solve_worker() {
                  {"solve_error", "not solved: the recording stopped (" + reason_ +
                                      "); free space and run `rigcal solve " + dir_.string() + "`"}}
           : solve_run_directory(
-                dir_, id_, steps_total(), cfg_.calibration_terms,
+                dir_, id_, steps_total(), {cfg_.calibration_methods, cfg_.calibration_terms},
                 [&](json& r, const Run& run) {
                   if (r.value("solve", "") == "done")
                     records = accept_and_record_run(dir_, cfg_, &run);

@@ -60,6 +60,62 @@ TEST(Config, CalibrationTermsAreParsedAndCheckedForTheSlopeMethod) {
   EXPECT_NE(e.find("term"), std::string::npos) << e;
 }
 
+// [calibration] method picks the end-of-run estimator, methods runs several
+// (the first writes calibration.json); unknown, repeated, empty or doubly
+// given ones are refused naming the key, and the Kalman method refuses the
+// terms it does not estimate (lever, tGA) with the reason.
+TEST(Config, CalibrationMethodIsParsedAndChecked) {
+  EXPECT_EQ(parse_config("", "rigd.toml").calibration_methods,
+            std::vector<std::string>{"systematic"});
+  const Config k =
+      parse_config("[calibration]\nmethod = \"kalman\"\nterms = \"core+Ka2\"\n", "rigd.toml");
+  EXPECT_EQ(k.calibration_methods, std::vector<std::string>{"kalman"});
+  EXPECT_EQ(k.calibration_terms.str(), "core+Ka2");
+  EXPECT_EQ(parse_config("[calibration]\nmethods = [\"kalman\", \"systematic\"]\n", "rigd.toml")
+                .calibration_methods,
+            (std::vector<std::string>{"kalman", "systematic"}));
+  EXPECT_EQ(parse_config("[calibration]\nmethod = \"systematic\"\nterms = \"core+Ka2+gsens\"\n",
+                         "rigd.toml")
+                .calibration_methods,
+            std::vector<std::string>{"systematic"});
+
+  std::string e = error_of("[calibration]\nmethod = \"separated\"\n");
+  EXPECT_NE(e.find("rigd.toml:2: [calibration] method = \"separated\" is unknown"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("\"kalman\""), std::string::npos) << e;
+  e = error_of("[calibration]\nmethod = 3\n");
+  EXPECT_NE(e.find("[calibration] method must be a string"), std::string::npos) << e;
+  e = error_of("[calibration]\nmethods = [\"kalman\", \"slope\"]\n");
+  EXPECT_NE(e.find("rigd.toml:2: [calibration] methods holds \"slope\""), std::string::npos) << e;
+  e = error_of("[calibration]\nmethods = [\"kalman\", \"kalman\"]\n");
+  EXPECT_NE(e.find("[calibration] methods names \"kalman\" twice"), std::string::npos) << e;
+  e = error_of("[calibration]\nmethods = []\n");
+  EXPECT_NE(e.find("[calibration] methods is empty"), std::string::npos) << e;
+  e = error_of("[calibration]\nmethods = [1]\n");
+  EXPECT_NE(e.find("[calibration] methods must hold strings"), std::string::npos) << e;
+  e = error_of("[calibration]\nmethods = \"kalman\"\n");
+  EXPECT_NE(e.find("[calibration] methods must be an array"), std::string::npos) << e;
+  e = error_of("[calibration]\nmethod = \"kalman\"\nmethods = [\"kalman\"]\n");
+  EXPECT_NE(e.find("rigd.toml:3: [calibration] methods is set together with method"),
+            std::string::npos)
+      << e;
+  for (const char* terms : {"core+lever", "core+tGA", "all"}) {
+    e = error_of(std::string("[calibration]\nmethod = \"kalman\"\nterms = \"") + terms + "\"\n");
+    EXPECT_NE(e.find("rigd.toml:3: [calibration] terms = \"" + std::string(terms) +
+                     "\": the Kalman method does not estimate"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("innovation test"), std::string::npos) << e;
+    EXPECT_NE(e.find("core+Ka2+gsens"), std::string::npos) << e;
+  }
+  e = error_of("[calibration]\nmethod = \"kalman\"\nterms = \"core+Ka2+lever+tGA\"\n");
+  EXPECT_NE(e.find("does not estimate lever and tGA yet"), std::string::npos) << e;
+  // With both methods the slope method's reason comes first.
+  e = error_of("[calibration]\nmethods = [\"kalman\", \"systematic\"]\nterms = \"core+tGA\"\n");
+  EXPECT_NE(e.find("slope method cannot observe lever or tGA"), std::string::npos) << e;
+}
+
 TEST(Config, TheShippedExampleIsValid) {
   const Config c = load_config(std::string(RIG_SOURCE_DIR) + "/systemd/rigd.toml");
   EXPECT_EQ(c.plan.name, "equal-interval");

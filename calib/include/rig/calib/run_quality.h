@@ -13,6 +13,7 @@
 namespace rig {
 
 struct SystematicResult;
+struct KalmanResult;
 
 struct OutlierOptions {
   /// Static windows: a sample is an outlier when one channel's rate
@@ -66,5 +67,9 @@ inline constexpr double kExactFitResidual_mps2 = 1e-8;
 /// noise-model factor too high); empty when it may. Outliers are the
 /// caller's to add (find_imu_outliers runs before the solve).
 std::vector<std::string> solve_problems(const SystematicResult& r);
+/// The same for the Kalman estimator: its feedback iterations did not
+/// converge. (A diverging filter or an unobservable term set is refused by
+/// solve_kalman itself, with InputError.)
+std::vector<std::string> solve_problems(const KalmanResult& r);
 
 }  // namespace rig

@@ -86,9 +86,13 @@ struct Config {
   double http_sessions = 16;        ///< open connections at most
   double http_idle_timeout_s = 10;  ///< a connection's whole request within this
   // [calibration]
-  /// The terms the end-of-run slope-method solve estimates ([calibration]
-  /// terms, e.g. "core+Ka2"); lever and tGA are refused (the slope method
-  /// cannot observe them).
+  /// The estimators of the end-of-run solve ([calibration] method = "systematic"
+  /// | "kalman", or methods = [...] for more than one): the first writes
+  /// calibration.json, the others go beside it (run_solve.h).
+  std::vector<std::string> calibration_methods = {"systematic"};
+  /// The terms they estimate ([calibration] terms, e.g. "core+Ka2"); lever
+  /// and tGA are refused (the slope method cannot observe them, the Kalman
+  /// method does not estimate them yet).
   TermSet calibration_terms;
   // [log]
   std::string log_level = "info";
