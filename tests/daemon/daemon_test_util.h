@@ -210,7 +210,8 @@ struct RigFixture {
   std::string plan_extra;  ///< extra [plan] lines
   std::string rig_extra;   ///< extra [rig] lines
   std::string control_extra;
-  std::string storage_extra;  ///< extra [storage] lines
+  std::string storage_extra;      ///< extra [storage] lines
+  std::string calibration_extra;  ///< [calibration] lines ("" = no such section)
   /// The turntable transport (the emulator serves it, rigd drives it); "" =
   /// Modbus TCP on modbus_port.
   std::string turntable_spec;
@@ -275,7 +276,7 @@ struct RigFixture {
       << "[plan]\nalign_s = 20\ndwell_s = 20\nrate_dps = 1\naccel_dps2 = 5\nmove_rate_dps = 10\n"
       << plan_extra << "[storage]\ndir = \"" << runs().string() << "\"\n"
       << storage_extra << "[control]\nunix = \"" << socket().string() << "\"\n"
-      << control_extra;
+      << control_extra << (calibration_extra.empty() ? "" : "[calibration]\n" + calibration_extra);
   }
   void start_rigd(const std::vector<std::string>& env = {}, const std::string& log = "rigd.log") {
     if (!fs::exists(config())) write_config();

@@ -147,6 +147,60 @@ TEST(Hil, FullPlanCalibratesWithinSigma) {
   EXPECT_EQ(runs[0]["steps_done"], 16);
 }
 
+// GIVEN the emulated rig and rigd with [calibration] method = "kalman",
+//       terms = "core+Ka2"
+// WHEN the 16-step plan runs
+// THEN calibration.json is a Kalman calibration of core+Ka2 (the core within
+//      4.5 sigma of the emulator's truth, Ka2 too: zero in the paper
+//      scenario), it is what `rigcal solve --method kalman --terms core+Ka2`
+//      gives on the recording, bit for bit, the outcome names the method,
+//      and `rigctl result` shows the method, the term set and every term
+TEST(Hil, KalmanMethodWritesAKalmanCalibration) {
+  RigFixture rig("hil-kalman");
+  rig.calibration_extra = "method = \"kalman\"\nterms = \"core+Ka2\"\n";
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  const FullPlanResult r = run_full_plan_within_sigma(rig, 120s);
+  std::printf("HIL kalman: %.1f s wall, worst |z| %.2f: %s\n", r.wall_s, r.worst_z,
+              r.terms.c_str());
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc.value("solve", ""), "done") << oc.dump();
+  EXPECT_EQ(oc.value("solve_method", ""), "kalman") << oc.dump();
+  EXPECT_EQ(oc.value("solve_terms", ""), "core+Ka2") << oc.dump();
+  const Calibration cal = read_calibration(dir / "calibration.json");
+  EXPECT_EQ(cal.method, "kalman");
+  EXPECT_EQ(cal.terms.str(), "core+Ka2");
+  const TermVec truth = read_calibration(rig.dir / "truth.json").all_errors().k;
+  for (int i = Ka2x; i <= Ka2z; ++i) {
+    ASSERT_GT(cal.extended_sigma[i], 0.0) << kTermNames[i];
+    EXPECT_LT(std::abs(cal.extended[i] - truth[i]) / cal.extended_sigma[i], 4.5)
+        << kTermNames[i] << " est " << cal.extended[i] << " sigma " << cal.extended_sigma[i];
+  }
+  const fs::path again = rig.dir / "again.json";
+  auto [rc, out] = run({bin("rigcal"), "solve", dir.string(), "--method", "kalman", "--terms",
+                        "core+Ka2", "-q", "-o", again.string()},
+                       rig.dir, 120s);
+  ASSERT_EQ(rc, 0) << out;
+  const Calibration offline = read_calibration(again);
+  for (int i : cal.terms.indices()) {
+    EXPECT_EQ(cal.all_errors().k[i], offline.all_errors().k[i]) << kTermNames[i];
+    EXPECT_EQ(i < kNumParams ? cal.sigma[i] : cal.extended_sigma[i],
+              i < kNumParams ? offline.sigma[i] : offline.extended_sigma[i])
+        << kTermNames[i];
+  }
+  std::tie(rc, out) = rig.rigctl({"result"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(": kalman calibration (16 steps, "), std::string::npos) << out;
+  EXPECT_NE(out.find("terms core+Ka2)"), std::string::npos) << out;
+  for (const char* name : {"dKax", "Mgzy", "Bgz", "Ka2x", "Ka2z"})
+    EXPECT_NE(out.find(std::string(name) + " "), std::string::npos) << name << "\n" << out;
+  std::tie(rc, out) = rig.rigctl({"result", "--json"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_EQ(json::parse(out).value("method", ""), "kalman");
+}
+
 // GIVEN a run in its 6th step
 // WHEN rigctl aborts it
 // THEN watch exits non-zero, the run is marked aborted with the data kept

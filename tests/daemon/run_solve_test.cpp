@@ -3,6 +3,9 @@
 // sample keeps its data but gets no calibration.json (issue 12, finding 6).
 #include "rig/daemon/run_solve.h"
 
+#include "rig/calib/kalman_solver.h"
+#include "rig/proto/run_format.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -85,14 +88,10 @@ TEST(RunSolve, AnOutlierSampleIsRefusedAndTheRecordingKept) {
   EXPECT_NE(report.find("--force"), std::string::npos) << report;
 }
 
-// GIVEN the same run cut to its first 4 steps, as a run of 16 aborted after 4
-// WHEN rigd solves it
-// THEN the solve fails saying the run was aborted after 4 of 16 steps, not
-//      that the plan needs more rotations (before: "the plan leaves ...
-//      unobservable ...; add rotations that excite them")
-TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbort) {
-  const fs::path run = foreign_noisy_run("aborted");
-  // The header and the first 4 steps; the recording ends with step 4's dwell.
+/// The noisy run cut to its first `keep_steps` steps (the recording ends
+/// with the last one's dwell), as a run aborted there.
+static fs::path aborted_run(const std::string& name, int keep_steps) {
+  const fs::path run = foreign_noisy_run(name);
   const auto keep = [&](const char* file, auto&& wanted) {
     std::vector<std::string> lines;
     std::ifstream in(run / file);
@@ -104,17 +103,44 @@ TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbort) {
   int steps = 0;
   double end_s = 0;
   keep("steps.csv", [&](const std::string& l) {
-    if (++steps > 4) return false;
+    if (++steps > keep_steps) return false;
     end_s = std::stod(l.substr(l.rfind(',') + 1));  // dwell_end_s
     return true;
   });
   for (const char* f : {"imu.csv", "table.csv"})
     keep(f, [&](const std::string& l) { return std::stod(l) <= end_s; });
+  return run;
+}
+
+// GIVEN the same run cut to its first 4 steps, as a run of 16 aborted after 4
+// WHEN rigd solves it
+// THEN the solve fails saying the run was aborted after 4 of 16 steps, not
+//      that the plan needs more rotations (before: "the plan leaves ...
+//      unobservable ...; add rotations that excite them")
+TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbort) {
+  const fs::path run = aborted_run("aborted", 4);
   const auto r = rig::daemon::solve_run_directory(run, "aborted", 16);
   EXPECT_EQ(r.value("solve", ""), "failed") << r.dump();
   const std::string err = r.value("solve_error", "");
   EXPECT_NE(err.find("the run was aborted after 4 of 16 steps"), std::string::npos) << err;
   EXPECT_NE(err.find("unobservable (rank"), std::string::npos) << err;
+  EXPECT_EQ(err.find("add rotations"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(run / "calibration.json"));
+}
+
+// GIVEN the same run cut to 4 of 16 steps WHEN rigd solves it with method =
+// "kalman" THEN the Kalman filter's "the run leaves ... unobservable" is put
+// down to the abort too
+TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbortForKalman) {
+  const fs::path run = aborted_run("aborted-kalman", 4);
+  const auto r = rig::daemon::solve_run_directory(run, "aborted-kalman", 16, {{"kalman"}, {}});
+  EXPECT_EQ(r.value("solve", ""), "failed") << r.dump();
+  EXPECT_EQ(r.value("solve_method", ""), "kalman") << r.dump();
+  const std::string err = r.value("solve_error", "");
+  EXPECT_NE(err.find("the run was aborted after 4 of 16 steps: the steps recorded leave "),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("for the Kalman filter"), std::string::npos) << err;
   EXPECT_EQ(err.find("add rotations"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(run / "calibration.json"));
 }
@@ -125,8 +151,8 @@ TEST(RunSolve, AnAbortedRunsRankDeficiencyIsPutDownToTheAbort) {
 // estimated term with its sigma
 TEST(RunSolve, TermSetReachesCalibrationAndReport) {
   const fs::path run = foreign_noisy_run("terms");
-  const auto result =
-      rig::daemon::solve_run_directory(run, "terms", 0, rig::TermSet::parse("core+Ka2"));
+  const auto result = rig::daemon::solve_run_directory(
+      run, "terms", 0, {{"systematic"}, rig::TermSet::parse("core+Ka2")});
   ASSERT_EQ(result.value("solve", ""), "done") << result.dump();
   const std::string cal = read_text(run / "calibration.json");
   EXPECT_NE(cal.find("\"terms\": \"core+Ka2\""), std::string::npos) << cal;
@@ -135,5 +161,72 @@ TEST(RunSolve, TermSetReachesCalibrationAndReport) {
   EXPECT_NE(report.find("terms core+Ka2"), std::string::npos) << report;
   for (const char* name : {"dKax", "Bgz", "Ka2x", "Ka2y", "Ka2z"})
     EXPECT_NE(report.find(std::string(name) + " "), std::string::npos) << name << "\n" << report;
+  fs::remove_all(run);
+}
+
+// GIVEN the same run WHEN rigd solves it with [calibration] method =
+// "kalman", terms = "core+Ka2" THEN calibration.json is the Kalman
+// estimator's (method, term set, every term and sigma as solve_kalman gives
+// them on the run), the outcome names the method and the term set, and
+// report.txt (what `rigctl result` prints) heads its table with the method
+// and lists every estimated term with its sigma
+TEST(RunSolve, KalmanMethodWritesTheKalmanCalibration) {
+  const fs::path run = foreign_noisy_run("kalman");
+  const auto result = rig::daemon::solve_run_directory(
+      run, "kalman", 0, {{"kalman"}, rig::TermSet::parse("core+Ka2")});
+  ASSERT_EQ(result.value("solve", ""), "done") << result.dump();
+  EXPECT_EQ(result.value("solve_method", ""), "kalman");
+  EXPECT_EQ(result.value("solve_terms", ""), "core+Ka2");
+  const rig::Calibration cal = rig::read_calibration(run / "calibration.json");
+  EXPECT_EQ(cal.method, "kalman");
+  EXPECT_EQ(cal.terms.str(), "core+Ka2");
+  rig::KalmanSolveOptions ko;
+  ko.terms = rig::TermSet::parse("core+Ka2");
+  const rig::KalmanResult k = rig::solve_kalman(rig::read_run(run), ko);
+  const rig::TermVec est = cal.all_errors().k;
+  for (int i : ko.terms.indices()) {
+    const double sigma = i < rig::kNumParams ? cal.sigma[i] : cal.extended_sigma[i];
+    EXPECT_EQ(est[i], k.estimate_all.k[i]) << rig::kTermNames[i];
+    EXPECT_EQ(sigma, k.sigma_all[i]) << rig::kTermNames[i];
+    EXPECT_GT(sigma, 0.0) << rig::kTermNames[i];
+  }
+  const std::string text = read_text(run / "calibration.json");
+  EXPECT_NE(text.find("\"innovations\""), std::string::npos);  // the Kalman diagnostics
+  EXPECT_NE(text.find("\"separated\""), std::string::npos);
+  const std::string report = read_text(run / "report.txt");
+  EXPECT_NE(report.find("rigd run kalman: kalman calibration (16 steps, "), std::string::npos)
+      << report;
+  EXPECT_NE(report.find("terms core+Ka2)"), std::string::npos) << report;
+  for (const char* name : {"dKax", "Mgzy", "Bgz", "Ka2x", "Ka2y", "Ka2z"})
+    EXPECT_NE(report.find(std::string(name) + " "), std::string::npos) << name << "\n" << report;
+  fs::remove_all(run);
+}
+
+// GIVEN the same run WHEN rigd solves it with methods = ["kalman",
+// "systematic"] THEN calibration.json is the Kalman one with the slope
+// method's beside it under "systematic" (its own method, terms and sigma),
+// and report.txt shows both tables, each headed by its method
+TEST(RunSolve, TwoMethodsWriteTheFirstAndTheOtherBesideIt) {
+  const fs::path run = foreign_noisy_run("both");
+  const auto result =
+      rig::daemon::solve_run_directory(run, "both", 0, {{"kalman", "systematic"}, {}});
+  ASSERT_EQ(result.value("solve", ""), "done") << result.dump();
+  EXPECT_EQ(result.value("solve_method", ""), "kalman");
+  const nlohmann::json cj = nlohmann::json::parse(read_text(run / "calibration.json"));
+  EXPECT_EQ(cj.value("method", ""), "kalman");
+  ASSERT_TRUE(cj.contains("systematic")) << cj.dump();
+  const nlohmann::json& sys = cj["systematic"];
+  EXPECT_EQ(sys.value("method", ""), "systematic");
+  EXPECT_EQ(sys.value("terms", ""), "core");
+  EXPECT_TRUE(sys.contains("fits"));  // the slope method's diagnostics
+  // The slope method's sigma is the larger (the Kalman filter uses every sample).
+  EXPECT_GT(sys["sigma"]["Bgz"].get<double>(), cj["sigma"]["Bgz"].get<double>());
+  const std::string report = read_text(run / "report.txt");
+  const size_t kal = report.find(": kalman calibration (16 steps");
+  const size_t slope = report.find("\nsystematic calibration (16 steps");
+  ASSERT_NE(kal, std::string::npos) << report;
+  ASSERT_NE(slope, std::string::npos) << report;
+  EXPECT_LT(kal, slope);
+  EXPECT_NE(report.find("beside it"), std::string::npos) << report;
   fs::remove_all(run);
 }
