@@ -2,7 +2,8 @@
 //                   [--method systematic|kalman] [--terms core+Ka2 ...]:
 // emulate and solve many runs in memory, both methods (and the Kalman
 // estimator with --method kalman, beside its Cramer-Rao bound; the slope
-// method with more term sets with --terms); error statistics
+// method with more term sets with --terms, and the Kalman estimator with
+// each of them too with --method kalman); error statistics
 // against the truth beside the paper's Table 3; montecarlo.json, a CSV of
 // every run's errors and histogram figures.
 #include <cmath>
@@ -16,6 +17,7 @@
 #include "commands.h"
 #include "figures.h"
 #include "paper_reference.h"
+#include "rig/calib/kalman_solver.h"
 #include "rig/sim/scenario.h"
 #include "rig/studies/cramer_rao_scenario.h"
 #include "rig/studies/montecarlo.h"
@@ -41,15 +43,18 @@ nlohmann::json term_set_json(const rig::studies::TermSetStats& st) {
   for (int i : st.terms.indices())
     p[std::string(kTermNames[i])] = {
         {"rms", st.rms[i]}, {"mean", st.mean[i]}, {"sigma", st.sigma[i]}};
-  return {{"method", "systematic"},
+  return {{"method", st.method},
           {"terms", st.terms.str()},
           {"not_converged", st.not_converged},
           {"parameters", p}};
 }
 
+/// A term set's statistics beside the same estimator's over the 21 (`core`).
 void print_term_set(const rig::studies::TermSetStats& st, const rig::studies::ErrorStats& core) {
-  std::printf("\nslope method, terms %s (%d not converged) beside slope-21:\n",
-              st.terms.str().c_str(), st.not_converged);
+  const bool kalman = st.method == "kalman";
+  std::printf("\n%s, terms %s (%d not converged) beside %s-21:\n",
+              kalman ? "Kalman estimator" : "slope method", st.terms.str().c_str(),
+              st.not_converged, kalman ? "Kalman" : "slope");
   std::printf("%-5s %-7s |%10s%10s%10s%8s |%10s%10s\n", "param", "unit", "mean", "RMS", "sigma",
               "RMS/sig", "21 mean", "21 RMS");
   for (int i : st.terms.indices()) {
@@ -162,6 +167,18 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   opt.seed = a.seed;
   opt.kalman = a.method == "kalman";
   for (const std::string& t : a.terms) opt.term_sets.push_back(TermSet::parse(t, "--terms"));
+  // Before any work: the Kalman estimator refuses lever and tGA (exit 2).
+  if (opt.kalman)
+    for (const TermSet& set : opt.term_sets) {
+      try {
+        rig::require_kalman_terms(set);
+      } catch (const InputError& e) {
+        std::string what = e.what();
+        what = what.substr(0, what.find("; leave them out"));
+        throw InputError("--terms " + set.str() + " with --method kalman: " + what +
+                         "; leave them out of --terms, or drop --method kalman");
+      }
+    }
   opt.progress = [&bar](int done, int total) { bar.update(done, total); };
   const rig::studies::MonteCarloResult r = rig::studies::run_monte_carlo(s, opt);
   print_table(r, a.runs, a.scenario == "paper");
@@ -185,6 +202,7 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   if (opt.kalman) {
     const ParamVec bound = rig::studies::scenario_cramer_rao_bound(s).sigma;
     print_kalman_table(r.kalman, bound);
+    for (const auto& st : r.kalman_term_sets) print_term_set(st, r.kalman);
     j["kalman"] = stats_json(r.kalman);
     for (int i = 0; i < kNumParams; ++i)
       j["kalman"][std::string(kParamNames[i])]["cramer_rao"] = bound[i];
@@ -195,6 +213,7 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   est.push_back(core_estimator_json("separated", j["separated"]));
   if (opt.kalman) est.push_back(core_estimator_json("kalman", j["kalman"]));
   for (const auto& st : r.term_sets) est.push_back(term_set_json(st));
+  for (const auto& st : r.kalman_term_sets) est.push_back(term_set_json(st));
   j["estimators"] = est;
   write_json(dir / "montecarlo.json", j);
   write_csv(dir / "montecarlo_runs.csv", r);
@@ -222,7 +241,8 @@ Command add_montecarlo_command(CLI::App& app) {
       ->check(CLI::IsMember({"systematic", "kalman"}));
   c->add_option("--terms", a->terms,
                 "also solve by the slope method with this term set (core+Ka2, ...; "
-                "repeatable): one more object in montecarlo.json \"estimators\"");
+                "repeatable), and by the Kalman estimator with --method kalman (core, Ka2, "
+                "gsens): one more object in montecarlo.json \"estimators\" per estimator");
   c->add_flag("--no-figures", a->no_figures, "skip the PNG figures");
   c->add_flag("-q,--quiet", a->quiet, "no progress on stderr");
   return [c, a]() -> int { return *c ? cmd_montecarlo(*a) : -1; };

@@ -2,7 +2,9 @@
 // the documented JSON shapes, the CSVs, the figures, the exit codes.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -73,8 +75,10 @@ TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
 TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
   // GIVEN a short scenario WHEN 2 runs are studied with --method kalman and
   // --terms core+Ka2 THEN "estimators" holds systematic, separated, kalman
-  // (its parameters the top-level "kalman", with the Cramer-Rao bound) and
-  // the slope method with core+Ka2 (the 24 terms)
+  // (its parameters the top-level "kalman", with the Cramer-Rao bound), the
+  // slope method with core+Ka2 and the Kalman estimator with core+Ka2 (the
+  // 24 terms each, {rms, mean, sigma}); stdout has the Kalman core+Ka2 table
+  // with RMS, sigma and RMS/sigma per term
   const auto dir = fresh_dir("mc_cli_kalman");
   const auto sc = short_scenario_file(dir);
   ASSERT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+Ka2 --scenario " +
@@ -83,7 +87,7 @@ TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
             0);
   const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
   const auto& est = j.at("estimators");
-  ASSERT_EQ(est.size(), 4u);
+  ASSERT_EQ(est.size(), 5u);
   EXPECT_EQ(est[2].at("method"), "kalman");
   EXPECT_EQ(est[2].at("terms"), "core");
   EXPECT_EQ(est[2].at("parameters"), j.at("kalman"));
@@ -91,6 +95,49 @@ TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
   EXPECT_EQ(est[3].at("method"), "systematic");
   EXPECT_EQ(est[3].at("terms"), "core+Ka2");
   EXPECT_EQ(est[3].at("parameters").size(), static_cast<size_t>(kNumParams + 3));
+  EXPECT_EQ(est[4].at("method"), "kalman");
+  EXPECT_EQ(est[4].at("terms"), "core+Ka2");
+  EXPECT_EQ(est[4].at("not_converged").get<int>(), 0);
+  const auto& kp = est[4].at("parameters");
+  ASSERT_EQ(kp.size(), static_cast<size_t>(kNumParams + 3));
+  for (const auto& [name, e] : kp.items()) {
+    ASSERT_EQ(e.size(), 3u) << name;
+    EXPECT_GT(e.at("sigma").get<double>(), 0.0) << name;
+    EXPECT_LE(std::abs(e.at("mean").get<double>()), e.at("rms").get<double>() * (1 + 1e-12))
+        << name;
+  }
+  // The Kalman estimator over core+Ka2 is its own: its Ka2 sigma is below
+  // the slope method's (it sees every sample), its core ones near its own 21's.
+  for (const char* n : {"Ka2x", "Ka2y", "Ka2z"})
+    EXPECT_LT(kp[n]["sigma"].get<double>(), est[3]["parameters"][n]["sigma"].get<double>()) << n;
+  EXPECT_NEAR(kp["Bgz"]["sigma"].get<double>(), j["kalman"]["Bgz"]["sigma"].get<double>(),
+              0.5 * j["kalman"]["Bgz"]["sigma"].get<double>());
+  std::ifstream log(dir / "log.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(out.find("Kalman estimator, terms core+Ka2 (0 not converged) beside Kalman-21"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Ka2z"), std::string::npos) << out;
+}
+
+TEST(MonteCarloCli, KalmanRefusesLeverBeforeAnyWork) {
+  // GIVEN --method kalman --terms core+lever WHEN montecarlo starts THEN exit
+  // 2 naming the lever arms, and no montecarlo.json
+  const auto dir = fresh_dir("mc_cli_kalman_lever");
+  const auto sc = short_scenario_file(dir);
+  EXPECT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+lever --scenario " +
+                       sc.string() + " --runs 2 -o " + (dir / "out").string(),
+                   dir / "log.txt"),
+            2);
+  std::ifstream log(dir / "log.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(
+      out.find("--terms core+lever with --method kalman: the Kalman method does not estimate Lyx"),
+      std::string::npos)
+      << out;
+  EXPECT_NE(out.find("leave them out of --terms, or drop --method kalman"), std::string::npos)
+      << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "montecarlo.json"));
 }
 
 TEST(CompareAndNavtestCli, TruthNavigatesBetterThanNone) {

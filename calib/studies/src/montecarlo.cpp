@@ -63,6 +63,18 @@ MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int in
     out.kal_sigma = k.sigma;
     out.kal_iterations = k.iterations;
     out.kal_converged = k.converged;
+    for (const TermSet& set : opt.term_sets) {
+      KalmanSolveOptions ke = ko;
+      ke.terms = set;
+      const KalmanResult x = solve_kalman(sink.run, ke);
+      TermSetOutcome o;
+      for (int i : set.indices()) {
+        o.error[i] = x.estimate_all.k[i] - all_truth[i];
+        o.sigma[i] = x.sigma_all[i];
+      }
+      o.converged = x.converged;
+      out.kalman_term_sets.push_back(o);
+    }
   }
   return out;
 }
@@ -90,13 +102,16 @@ ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, ParamVec MonteCar
   return st;
 }
 
-TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set) {
+TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set,
+                            std::vector<TermSetOutcome> MonteCarloRun::*outcomes,
+                            const std::string& method) {
   TermSetStats st;
+  st.method = method;
   st.terms = set;
   if (runs.empty()) return st;
   TermVec sq = TermVec::Zero();
   for (const auto& r : runs) {
-    const TermSetOutcome& o = r.term_sets[k];
+    const TermSetOutcome& o = (r.*outcomes)[k];
     st.mean += o.error;
     sq += o.error.cwiseProduct(o.error);
     st.sigma += o.sigma;
@@ -151,8 +166,12 @@ MonteCarloResult run_monte_carlo(const sim::Scenario& s, const MonteCarloOptions
   if (opt.separated) res.separated = error_stats(res.runs, true);
   if (opt.kalman)
     res.kalman = error_stats(res.runs, &MonteCarloRun::kal_error, &MonteCarloRun::kal_sigma);
-  for (size_t k = 0; k < opt.term_sets.size(); ++k)
+  for (size_t k = 0; k < opt.term_sets.size(); ++k) {
     res.term_sets.push_back(term_set_stats(res.runs, k, opt.term_sets[k]));
+    if (opt.kalman)
+      res.kalman_term_sets.push_back(term_set_stats(res.runs, k, opt.term_sets[k],
+                                                    &MonteCarloRun::kalman_term_sets, "kalman"));
+  }
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

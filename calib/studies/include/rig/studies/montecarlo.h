@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "rig/base/imu_errors.h"
@@ -29,7 +30,8 @@ struct MonteCarloOptions {
   /// result does not depend on the start (update < tolerance * sigma).
   bool warm_start = true;
   /// Also solve each run by the slope method with each of these term sets
-  /// (`rigcal montecarlo --terms`), from the same warm start.
+  /// (`rigcal montecarlo --terms`), from the same warm start; with `kalman`
+  /// also by the Kalman estimator with each of them.
   std::vector<TermSet> term_sets;
   /// Called after each finished run (from a worker, serialised): (done, total).
   std::function<void(int, int)> progress;
@@ -45,6 +47,8 @@ struct TermSetOutcome {
 /// One run's outcome; errors are estimate - truth (SI).
 struct MonteCarloRun {
   std::vector<TermSetOutcome> term_sets;  ///< one per MonteCarloOptions::term_sets
+  /// The Kalman estimator's, one per MonteCarloOptions::term_sets (when kalman).
+  std::vector<TermSetOutcome> kalman_term_sets;
   int index = 0;
   uint64_t seed = 0;
   ParamVec sys_error = ParamVec::Zero(), sys_sigma = ParamVec::Zero();
@@ -66,6 +70,7 @@ struct ErrorStats {
 
 /// The same over all terms, for one term set.
 struct TermSetStats {
+  std::string method = "systematic";  ///< the estimator: "systematic" or "kalman"
   TermSet terms;
   TermVec mean = TermVec::Zero(), rms = TermVec::Zero(), sigma = TermVec::Zero();
   int not_converged = 0;
@@ -74,8 +79,9 @@ struct TermSetStats {
 struct MonteCarloResult {
   std::vector<MonteCarloRun> runs;  ///< in index order
   ErrorStats systematic, separated, kalman;
-  std::vector<TermSetStats> term_sets;  ///< one per MonteCarloOptions::term_sets
-  double seconds = 0;                   ///< wall time
+  std::vector<TermSetStats> term_sets;         ///< one per MonteCarloOptions::term_sets
+  std::vector<TermSetStats> kalman_term_sets;  ///< the same for the Kalman estimator
+  double seconds = 0;                          ///< wall time
 };
 
 /// Emulates run `index` of the study with seed `seed` into `scratch` (its
@@ -90,8 +96,13 @@ ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated);
 ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, ParamVec MonteCarloRun::*error,
                        ParamVec MonteCarloRun::*sigma);
 
-/// Statistics of term set k (MonteCarloOptions::term_sets[k]) over the runs.
-TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set);
+/// Statistics of term set k (MonteCarloOptions::term_sets[k]) over the runs,
+/// for the slope method's outcomes or (`outcomes` = &MonteCarloRun::kalman_term_sets,
+/// method "kalman") the Kalman estimator's.
+TermSetStats term_set_stats(
+    const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set,
+    std::vector<TermSetOutcome> MonteCarloRun::*outcomes = &MonteCarloRun::term_sets,
+    const std::string& method = "systematic");
 
 /// The whole study, parallel over runs. Throws InputError for a bad
 /// scenario (found on the first run).
