@@ -270,9 +270,17 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
 
 KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
                        const TermVec& prior_sigma, const KalmanPassOptions& opt) {
-  const bool core_only = (prior_sigma.tail<kNumTerms - kNumParams>().array() == 0.0).all();
-  return core_only ? kalman_pass_n<kNumParams>(run, comp, q, prior_sigma, opt)
-                   : kalman_pass_n<kNumTerms>(run, comp, q, prior_sigma, opt);
+  // The fewest parameter states that hold every term with a prior: the
+  // core (21), core+Ka2 (24, the first 24 terms), or all 40. The terms left
+  // out of a smaller state have zero prior and zero columns of B in the
+  // larger one, so they never couple: only the cost differs (the 24-state
+  // pass is ~2.5x cheaper per block than the 40).
+  const auto none_beyond = [&](int n) {
+    return (prior_sigma.tail(kNumTerms - n).array() == 0.0).all();
+  };
+  if (none_beyond(kNumParams)) return kalman_pass_n<kNumParams>(run, comp, q, prior_sigma, opt);
+  if (none_beyond(Ka2z + 1)) return kalman_pass_n<Ka2z + 1>(run, comp, q, prior_sigma, opt);
+  return kalman_pass_n<kNumTerms>(run, comp, q, prior_sigma, opt);
 }
 
 }  // namespace rig

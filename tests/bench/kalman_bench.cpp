@@ -1,9 +1,9 @@
 // Kalman estimator speed and memory on the 1.5 M-sample paper run (200 Hz,
-// 300-s windows): all feedback passes from zero and from the separated
-// estimate (what rigcal montecarlo does), one pass, and the Cramer-Rao
-// bound. Target (issue 14): all passes under 3 s and 400 MB. The counters
-// report the passes and the peak RSS of the process (the run itself is
-// 56 bytes a sample, 84 MB; the filter keeps no per-sample state).
+// 300-s windows, 16 steps): all feedback passes from zero and from the
+// separated estimate (what rigcal montecarlo does), for the core and for
+// core+Ka2, one pass, and the Cramer-Rao bound. Target (issue 14): all passes under 3 s and 400 MB.
+// The counters report the passes and the peak RSS of the process (the run itself is 56 bytes a
+// sample, 84 MB; the filter keeps no per-sample state).
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -30,23 +30,38 @@ double peak_rss_mb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
+/// Arg 0: from zero; 1: from the separated estimate. Arg 1: the term set,
+/// 0 = core (the 27-state filter), 1 = core+Ka2 (46 states, the samples
+/// compensated as a stream into a copy of the run each pass).
 void BM_KalmanSolvePaperRun(benchmark::State& state) {
   const rig::Run& run = paper_run();
   rig::KalmanSolveOptions opt;
   opt.threads = 1;
   if (state.range(0) == 1) opt.initial = rig::solve_separated(run).estimate;
+  opt.terms = state.range(1) == 1 ? rig::TermSet::parse("core+Ka2") : rig::TermSet::core();
+  state.SetLabel(opt.terms.str());
   int passes = 0;
+  bool converged = false;
   for (auto _ : state) {
     const rig::KalmanResult r = rig::solve_kalman(run, opt);
     benchmark::DoNotOptimize(r.estimate.k[0]);
     passes = r.iterations;
+    converged = r.converged;
   }
   state.counters["samples"] = static_cast<double>(run.imu.size());
   state.counters["passes"] = passes;
+  state.counters["converged"] = converged ? 1 : 0;
   state.counters["peak_rss_MB"] = peak_rss_mb();
 }
-// Arg 0: from zero; 1: from the separated estimate.
-BENCHMARK(BM_KalmanSolvePaperRun)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);
+// Run one case per process (--benchmark_filter) for its own peak RSS: the
+// counter is the process's high-water mark, the run's 84 MB included.
+BENCHMARK(BM_KalmanSolvePaperRun)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"start", "ka2"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 
 void BM_KalmanOnePass(benchmark::State& state) {
   const rig::Run& run = paper_run();

@@ -412,6 +412,32 @@ TEST(Kalman, NoisyKa2RunErrorsWithinPredictedSigma) {
   }
 }
 
+// GIVEN a noisy run with Ka2 and the prior of core+Ka2 (the first 24 terms)
+// WHEN one pass runs with the 24 parameter states kalman_pass picks for it,
+//      and one with all 40 (forced by a prior of 1e-150 on Ggzz, far too
+//      small to move anything)
+// THEN both give the same estimate and covariance of the 24 terms (to
+//      rounding: 1e-6 of each sigma, 1e-8 of each variance)
+TEST(Kalman, Ka2PassWith24StatesEqualsThe40StatePass) {
+  sim::Scenario s = noise_free_extended(false);
+  s.noise = short_paper().noise;
+  const rig::Run run = emulate(s, 41);
+  const NoiseDensities q = one_second_average_densities(10 * kMicroG, 0.01 * kDegPerHour);
+  const TermVec prior24 = kalman_default_prior_sigma(TermSet::parse("core+Ka2"));
+  TermVec prior40 = prior24;
+  prior40[Ggzz] = 1e-150;
+  const KalmanPass p24 = kalman_pass(run, Compensator{}, q, prior24);
+  const KalmanPass p40 = kalman_pass(run, Compensator{}, q, prior40);
+  EXPECT_EQ(p24.updates, p40.updates);
+  for (int i = 0; i <= Ka2z; ++i) {
+    const double sigma = std::sqrt(p24.P(i, i));
+    ASSERT_GT(sigma, 0.0) << kTermNames[i];
+    EXPECT_NEAR(p24.dk[i], p40.dk[i], 1e-6 * sigma) << kTermNames[i];
+    EXPECT_NEAR(p24.P(i, i), p40.P(i, i), 1e-8 * p24.P(i, i)) << kTermNames[i];
+  }
+  for (int i = Ka2z + 1; i < kNumTerms; ++i) EXPECT_EQ(p24.dk[i], 0.0) << kTermNames[i];
+}
+
 // GIVEN a term set with lever arms and tGA THEN solve_kalman refuses
 //       naming them (not estimated by the Kalman method yet), and
 //       `rigcal solve --method kalman` exits 2 with that message; with
