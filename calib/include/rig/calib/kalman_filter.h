@@ -8,7 +8,8 @@
 // and dk = k_true - k_compensated; a term with zero prior sigma is left out
 // (its column of B is zeroed, so it never couples). With the core alone the
 // pass runs with 21 parameter states (the 27-state filter, bit for bit as
-// before the term sets), else with all 40 (fixed sizes either way). Over a block of d seconds (mean rate w_b,
+// before the term sets), with core+Ka2 with 24 (the first 24 terms), else
+// with all 40 (fixed sizes either way). Over a block of d seconds (mean rate w_b,
 // mean specific force f_b, attitude C0 at its start and C1 at its end, C =
 // (C0 + C1) / 2, F = [C f_b x], W = [w_ie_n x]):
 //   phi' = (I - d W) phi - d C Jg dk + w_phi
