@@ -1,8 +1,9 @@
 // rigcal montecarlo [--scenario paper|FILE] [--runs 100] [--jobs N] [--seed S] [-o DIR]
-//                   [--method systematic|kalman] [--terms core+Ka2 ...]:
+//                   [--method systematic|kalman] [--terms core+Ka2 ...] [--plan FILE]:
 // emulate and solve many runs in memory, both methods (and the Kalman
 // estimator with --method kalman, beside its Cramer-Rao bound; the slope
-// method with more term sets with --terms); error statistics
+// method with more term sets with --terms, and the Kalman estimator with
+// each of them too with --method kalman); error statistics
 // against the truth beside the paper's Table 3; montecarlo.json, a CSV of
 // every run's errors and histogram figures.
 #include <cmath>
@@ -16,6 +17,8 @@
 #include "commands.h"
 #include "figures.h"
 #include "paper_reference.h"
+#include "rig/calib/kalman_solver.h"
+#include "rig/proto/plan.h"
 #include "rig/sim/scenario.h"
 #include "rig/studies/cramer_rao_scenario.h"
 #include "rig/studies/montecarlo.h"
@@ -33,23 +36,39 @@ struct MonteCarloArgs {
   uint64_t seed = 1;
   bool no_figures = false;
   bool quiet = false;
-  std::vector<std::string> terms;  ///< extra slope-method term sets
+  std::vector<std::string> terms;  ///< extra term sets (slope method; Kalman with --method kalman)
+  std::string plan;                ///< plan file replacing the scenario's plan
 };
+
+/// "N of M runs refused: <first reason>" when an estimator refused some.
+std::string refused_line(int refused, int runs, const std::string& reason) {
+  return std::to_string(refused) + " of " + std::to_string(runs) +
+         " runs refused, left out of the statistics; the first: " + reason;
+}
 
 nlohmann::json term_set_json(const rig::studies::TermSetStats& st) {
   nlohmann::json p = nlohmann::json::object();
   for (int i : st.terms.indices())
     p[std::string(kTermNames[i])] = {
         {"rms", st.rms[i]}, {"mean", st.mean[i]}, {"sigma", st.sigma[i]}};
-  return {{"method", "systematic"},
-          {"terms", st.terms.str()},
-          {"not_converged", st.not_converged},
-          {"parameters", p}};
+  nlohmann::json j = {{"method", st.method},
+                      {"terms", st.terms.str()},
+                      {"not_converged", st.not_converged},
+                      {"refused", st.refused},
+                      {"parameters", p}};
+  if (st.refused) j["refusal"] = st.refusal;
+  return j;
 }
 
-void print_term_set(const rig::studies::TermSetStats& st, const rig::studies::ErrorStats& core) {
-  std::printf("\nslope method, terms %s (%d not converged) beside slope-21:\n",
-              st.terms.str().c_str(), st.not_converged);
+/// A term set's statistics beside the same estimator's over the 21 (`core`).
+void print_term_set(const rig::studies::TermSetStats& st, const rig::studies::ErrorStats& core,
+                    int runs) {
+  const bool kalman = st.method == "kalman";
+  std::printf("\n%s, terms %s (%d not converged) beside %s-21:\n",
+              kalman ? "Kalman estimator" : "slope method", st.terms.str().c_str(),
+              st.not_converged, kalman ? "Kalman" : "slope");
+  if (st.refused) std::printf("%s\n", refused_line(st.refused, runs, st.refusal).c_str());
+  if (st.refused == runs) return;
   std::printf("%-5s %-7s |%10s%10s%10s%8s |%10s%10s\n", "param", "unit", "mean", "RMS", "sigma",
               "RMS/sig", "21 mean", "21 RMS");
   for (int i : st.terms.indices()) {
@@ -97,8 +116,10 @@ void print_table(const rig::studies::MonteCarloResult& r, int runs, bool with_pa
 }
 
 /// The Kalman estimator's statistics beside the Cramer-Rao bound.
-void print_kalman_table(const rig::studies::ErrorStats& k, const ParamVec& bound) {
+void print_kalman_table(const rig::studies::ErrorStats& k, const ParamVec& bound, int runs) {
   std::printf("\nKalman estimator; CRB = Cramer-Rao bound of the plan from all samples\n");
+  if (k.refused) std::printf("%s\n", refused_line(k.refused, runs, k.refusal).c_str());
+  if (k.refused == runs) return;
   std::printf("%-5s %-6s |%10s%10s%10s%8s%10s%8s\n", "param", "unit", "mean", "RMS", "sigma",
               "RMS/sig", "CRB", "RMS/CRB");
   for (int i = 0; i < kNumParams; ++i)
@@ -152,7 +173,8 @@ void write_histograms(const std::filesystem::path& png, const rig::studies::Mont
 }
 
 int cmd_montecarlo(const MonteCarloArgs& a) {
-  const StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
+  StudySetup setup = prepare_study(a.scenario, a.output, !a.no_figures);
+  if (!a.plan.empty()) setup.scenario.plan = rig::read_plan_file(a.plan);
   const rig::sim::Scenario& s = setup.scenario;
   const auto& dir = setup.dir;
   ProgressBar bar(!a.quiet, "montecarlo");
@@ -161,11 +183,25 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   opt.jobs = a.jobs;
   opt.seed = a.seed;
   opt.kalman = a.method == "kalman";
-  for (const std::string& t : a.terms) opt.term_sets.push_back(TermSet::parse(t, "--terms"));
+  for (const std::string& t : a.terms) {
+    const TermSet set = TermSet::parse(t, "--terms");
+    if (!opt.kalman && (set.has(TermGroup::lever) || set.has(TermGroup::tGA)))
+      throw InputError("--terms " + set.str() +
+                       ": the slope method cannot observe lever or tGA (they act only while the "
+                       "table turns); add --method kalman to solve the set by the Kalman "
+                       "estimator, or leave them out");
+    opt.term_sets.push_back(set);
+  }
+  for (const TermSet& set : opt.term_sets)
+    if (!a.quiet && (set.has(TermGroup::lever) || set.has(TermGroup::tGA)))
+      std::fprintf(stderr,
+                   "rigcal: --terms %s: the Kalman estimator only (the slope method cannot "
+                   "observe lever or tGA)\n",
+                   set.str().c_str());
   opt.progress = [&bar](int done, int total) { bar.update(done, total); };
   const rig::studies::MonteCarloResult r = rig::studies::run_monte_carlo(s, opt);
   print_table(r, a.runs, a.scenario == "paper");
-  for (const auto& st : r.term_sets) print_term_set(st, r.systematic);
+  for (const auto& st : r.term_sets) print_term_set(st, r.systematic, a.runs);
   int not_converged = 0;
   for (const auto& run : r.runs) not_converged += run.sys_converged ? 0 : 1;
   std::printf(
@@ -184,7 +220,8 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   j["separated"] = stats_json(r.separated);
   if (opt.kalman) {
     const ParamVec bound = rig::studies::scenario_cramer_rao_bound(s).sigma;
-    print_kalman_table(r.kalman, bound);
+    print_kalman_table(r.kalman, bound, a.runs);
+    for (const auto& st : r.kalman_term_sets) print_term_set(st, r.kalman, a.runs);
     j["kalman"] = stats_json(r.kalman);
     for (int i = 0; i < kNumParams; ++i)
       j["kalman"][std::string(kParamNames[i])]["cramer_rao"] = bound[i];
@@ -193,8 +230,14 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   nlohmann::json est = nlohmann::json::array();
   est.push_back(core_estimator_json("systematic", j["parameters"]));
   est.push_back(core_estimator_json("separated", j["separated"]));
-  if (opt.kalman) est.push_back(core_estimator_json("kalman", j["kalman"]));
+  if (opt.kalman) {
+    nlohmann::json k = core_estimator_json("kalman", j["kalman"]);
+    k["refused"] = r.kalman.refused;
+    if (r.kalman.refused) k["refusal"] = r.kalman.refusal;
+    est.push_back(k);
+  }
   for (const auto& st : r.term_sets) est.push_back(term_set_json(st));
+  for (const auto& st : r.kalman_term_sets) est.push_back(term_set_json(st));
   j["estimators"] = est;
   write_json(dir / "montecarlo.json", j);
   write_csv(dir / "montecarlo_runs.csv", r);
@@ -221,8 +264,13 @@ Command add_montecarlo_command(CLI::App& app) {
                 "systematic: the slope and separated methods; kalman: the Kalman estimator too")
       ->check(CLI::IsMember({"systematic", "kalman"}));
   c->add_option("--terms", a->terms,
-                "also solve by the slope method with this term set (core+Ka2, ...; "
-                "repeatable): one more object in montecarlo.json \"estimators\"");
+                "also solve with this term set (core+Ka2, core+Ka2+lever+tGA, ...; repeatable): "
+                "by the slope method (sets without lever and tGA) and, with --method kalman, by "
+                "the Kalman estimator; one more object in montecarlo.json \"estimators\" per "
+                "estimator");
+  c->add_option("--plan", a->plan,
+                "plan TOML file replacing the scenario's plan (its own windows and rates "
+                "win over the scenario's [plan] timing)");
   c->add_flag("--no-figures", a->no_figures, "skip the PNG figures");
   c->add_flag("-q,--quiet", a->quiet, "no progress on stderr");
   return [c, a]() -> int { return *c ? cmd_montecarlo(*a) : -1; };

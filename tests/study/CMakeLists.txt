@@ -4,6 +4,7 @@ set(RIGCAL_TOOLS_DIR ${PROJECT_SOURCE_DIR}/calib/tools)
 rig_add_gtest(study_tests navtest_test.cpp figures_test.cpp study_cli_test.cpp compare_test.cpp)
 target_include_directories(study_tests PRIVATE ${RIGCAL_TOOLS_DIR})
 target_link_libraries(study_tests PRIVATE rig_studies nlohmann_json::nlohmann_json)
+target_compile_definitions(study_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(study_tests rigcal)
 
 # Statistical Monte-Carlo check: minutes under the sanitizers, so labelled

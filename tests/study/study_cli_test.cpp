@@ -2,7 +2,9 @@
 // the documented JSON shapes, the CSVs, the figures, the exit codes.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -73,8 +75,10 @@ TEST(MonteCarloCli, WritesDocumentedShapeCsvAndFigures) {
 TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
   // GIVEN a short scenario WHEN 2 runs are studied with --method kalman and
   // --terms core+Ka2 THEN "estimators" holds systematic, separated, kalman
-  // (its parameters the top-level "kalman", with the Cramer-Rao bound) and
-  // the slope method with core+Ka2 (the 24 terms)
+  // (its parameters the top-level "kalman", with the Cramer-Rao bound), the
+  // slope method with core+Ka2 and the Kalman estimator with core+Ka2 (the
+  // 24 terms each, {rms, mean, sigma}); stdout has the Kalman core+Ka2 table
+  // with RMS, sigma and RMS/sigma per term
   const auto dir = fresh_dir("mc_cli_kalman");
   const auto sc = short_scenario_file(dir);
   ASSERT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+Ka2 --scenario " +
@@ -83,7 +87,7 @@ TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
             0);
   const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
   const auto& est = j.at("estimators");
-  ASSERT_EQ(est.size(), 4u);
+  ASSERT_EQ(est.size(), 5u);
   EXPECT_EQ(est[2].at("method"), "kalman");
   EXPECT_EQ(est[2].at("terms"), "core");
   EXPECT_EQ(est[2].at("parameters"), j.at("kalman"));
@@ -91,6 +95,64 @@ TEST(MonteCarloCli, KalmanAndATermSetAreMoreEstimatorObjects) {
   EXPECT_EQ(est[3].at("method"), "systematic");
   EXPECT_EQ(est[3].at("terms"), "core+Ka2");
   EXPECT_EQ(est[3].at("parameters").size(), static_cast<size_t>(kNumParams + 3));
+  EXPECT_EQ(est[4].at("method"), "kalman");
+  EXPECT_EQ(est[4].at("terms"), "core+Ka2");
+  EXPECT_EQ(est[4].at("not_converged").get<int>(), 0);
+  const auto& kp = est[4].at("parameters");
+  ASSERT_EQ(kp.size(), static_cast<size_t>(kNumParams + 3));
+  for (const auto& [name, e] : kp.items()) {
+    ASSERT_EQ(e.size(), 3u) << name;
+    EXPECT_GT(e.at("sigma").get<double>(), 0.0) << name;
+    EXPECT_LE(std::abs(e.at("mean").get<double>()), e.at("rms").get<double>() * (1 + 1e-12))
+        << name;
+  }
+  // The Kalman estimator over core+Ka2 is its own: its Ka2 sigma is below
+  // the slope method's (it sees every sample), its core ones near its own 21's.
+  for (const char* n : {"Ka2x", "Ka2y", "Ka2z"})
+    EXPECT_LT(kp[n]["sigma"].get<double>(), est[3]["parameters"][n]["sigma"].get<double>()) << n;
+  EXPECT_NEAR(kp["Bgz"]["sigma"].get<double>(), j["kalman"]["Bgz"]["sigma"].get<double>(),
+              0.5 * j["kalman"]["Bgz"]["sigma"].get<double>());
+  std::ifstream log(dir / "log.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(out.find("Kalman estimator, terms core+Ka2 (0 not converged) beside Kalman-21"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("Ka2z"), std::string::npos) << out;
+}
+
+TEST(MonteCarloCli, LeverAndTgaSetsGoToTheKalmanEstimatorOnly) {
+  // GIVEN --terms core+lever without --method kalman WHEN montecarlo starts
+  // THEN exit 2 naming the slope method's limit and the fix, no montecarlo.json
+  const auto dir = fresh_dir("mc_cli_kalman_lever");
+  const auto sc = short_scenario_file(dir);
+  EXPECT_EQ(rigcal("montecarlo -q --no-figures --terms core+lever --scenario " + sc.string() +
+                       " --runs 2 -o " + (dir / "out").string(),
+                   dir / "log.txt"),
+            2);
+  std::ifstream log(dir / "log.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(out.find("--terms core+lever: the slope method cannot observe lever or tGA"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("add --method kalman"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "montecarlo.json"));
+  // AND with --method kalman the set is solved by the Kalman estimator
+  // alone: one more "estimators" object (kalman, core+lever), none for the
+  // slope method, nothing refused
+  ASSERT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+lever --scenario " +
+                       sc.string() + " --runs 2 -o " + (dir / "out").string(),
+                   dir / "log2.txt"),
+            0);
+  const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
+  int kalman_lever = 0, slope_lever = 0;
+  for (const auto& e : j["estimators"]) {
+    if (e["terms"] != "core+lever") continue;
+    (e["method"] == "kalman" ? kalman_lever : slope_lever) += 1;
+    EXPECT_EQ(e["refused"], 0);
+    EXPECT_TRUE(e["parameters"].contains("Lzz"));
+  }
+  EXPECT_EQ(kalman_lever, 1);
+  EXPECT_EQ(slope_lever, 0);
 }
 
 TEST(CompareAndNavtestCli, TruthNavigatesBetterThanNone) {
@@ -156,6 +218,66 @@ TEST(StudyCli, BadInputExitsTwo) {
   EXPECT_EQ(rigcal("montecarlo --runs 2 --scenario " + (dir / "bad.toml").string() + " -o " +
                    dir.string()),
             2);
+}
+
+TEST(MonteCarloCli, RefusedRunsAreCountedAndLeftOut) {
+  // GIVEN navgrade-extended (Ka2, lever arms, tGA; 20-s windows, 50 Hz)
+  // WHEN studied with --method kalman --terms core+Ka2+lever+tGA
+  // THEN the Kalman-21 estimator refuses every run (its innovation test: the
+  //      core lacks the terms), counted with the reason in its "estimators"
+  //      object, and the study goes on; the extended set refuses none
+  const auto dir = fresh_dir("mc_cli_refused");
+  const auto sc = dir / "ext.toml";
+  {
+    std::ifstream in(RIG_SOURCE_DIR "/sim/scenarios/navgrade-extended.toml");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const char* key : {"rate_hz = 200.0", "align_s = 300.0", "dwell_s = 300.0"}) {
+      const size_t at = text.find(key);
+      ASSERT_NE(at, std::string::npos) << key;
+      text.replace(at, std::string(key).size(),
+                   key[0] == 'r' ? "rate_hz = 50.0" : std::string(key).substr(0, 10) + "20.0");
+    }
+    std::ofstream(sc) << text;
+  }
+  ASSERT_EQ(rigcal("montecarlo -q --no-figures --method kalman --terms core+Ka2+lever+tGA "
+                   "--scenario " +
+                       sc.string() + " --runs 2 -o " + (dir / "out").string(),
+                   dir / "log.txt"),
+            0);
+  const nlohmann::json j = read_json(dir / "out" / "montecarlo.json");
+  bool core_seen = false, ext_seen = false;
+  for (const auto& e : j["estimators"]) {
+    if (e["method"] != "kalman") continue;
+    if (e["terms"] == "core") {
+      core_seen = true;
+      EXPECT_EQ(e["refused"], 2);
+      EXPECT_NE(e["refusal"].get<std::string>().find("try --terms"), std::string::npos) << e;
+    } else {
+      ext_seen = true;
+      EXPECT_EQ(e["terms"], "core+Ka2+lever+tGA");
+      EXPECT_EQ(e["refused"], 0);
+    }
+  }
+  EXPECT_TRUE(core_seen);
+  EXPECT_TRUE(ext_seen);
+}
+
+TEST(MonteCarloCli, PlanFileReplacesTheScenariosPlan) {
+  // GIVEN the short scenario, whose equal-interval plan observes the 21
+  // WHEN studied with --plan of a one-rotation plan file
+  // THEN the plan is the file's: the run leaves terms unobservable, exit 2
+  //      naming them, no montecarlo.json
+  const auto dir = fresh_dir("mc_cli_plan");
+  const auto sc = short_scenario_file(dir);
+  EXPECT_EQ(
+      rigcal("montecarlo -q --no-figures --scenario " + sc.string() + " --runs 2 --plan " +
+                 RIG_SOURCE_DIR + "/sim/scenarios/static-2h-plan.toml -o " + (dir / "out").string(),
+             dir / "log.txt"),
+      2);
+  std::ifstream log(dir / "log.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(out.find("unobservable"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "montecarlo.json"));
 }
 
 }  // namespace

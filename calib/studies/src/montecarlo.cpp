@@ -35,7 +35,7 @@ MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int in
     if (opt.warm_start) so.initial = p.estimate;
   }
   const TermVec all_truth = s.true_errors().k;
-  for (const TermSet& set : opt.term_sets) {
+  for (const TermSet& set : slope_term_sets(opt)) {
     SolveOptions se = so;
     se.terms = set;
     const SystematicResult x = solve_systematic(sink.run, se);
@@ -58,11 +58,35 @@ MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int in
     ko.threads = 1;
     ko.max_iterations = opt.max_iterations;
     ko.initial = so.initial;
-    const KalmanResult k = solve_kalman(sink.run, ko);
-    out.kal_error = k.estimate.k - truth;
-    out.kal_sigma = k.sigma;
-    out.kal_iterations = k.iterations;
-    out.kal_converged = k.converged;
+    // A refusal (the innovation test: a term the set lacks, e.g. Kalman-21
+    // on a run with lever arms) is an outcome, counted, not a failed study.
+    try {
+      const KalmanResult k = solve_kalman(sink.run, ko);
+      out.kal_error = k.estimate.k - truth;
+      out.kal_sigma = k.sigma;
+      out.kal_iterations = k.iterations;
+      out.kal_converged = k.converged;
+    } catch (const InputError& e) {
+      out.kal_refused = true;
+      out.kal_refusal = e.what();
+    }
+    for (const TermSet& set : opt.term_sets) {
+      KalmanSolveOptions ke = ko;
+      ke.terms = set;
+      TermSetOutcome o;
+      try {
+        const KalmanResult x = solve_kalman(sink.run, ke);
+        for (int i : set.indices()) {
+          o.error[i] = x.estimate_all.k[i] - all_truth[i];
+          o.sigma[i] = x.sigma_all[i];
+        }
+        o.converged = x.converged;
+      } catch (const InputError& e) {
+        o.refused = true;
+        o.refusal = e.what();
+      }
+      out.kalman_term_sets.push_back(o);
+    }
   }
   return out;
 }
@@ -72,37 +96,56 @@ ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated) {
                    : error_stats(runs, &MonteCarloRun::sys_error, &MonteCarloRun::sys_sigma);
 }
 
+std::vector<TermSet> slope_term_sets(const MonteCarloOptions& opt) {
+  std::vector<TermSet> out;
+  for (const TermSet& set : opt.term_sets)
+    if (!set.has(TermGroup::lever) && !set.has(TermGroup::tGA)) out.push_back(set);
+  return out;
+}
+
 ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, ParamVec MonteCarloRun::*error,
-                       ParamVec MonteCarloRun::*sigma) {
+                       ParamVec MonteCarloRun::*sigma, bool MonteCarloRun::*refused,
+                       std::string MonteCarloRun::*refusal) {
   ErrorStats st;
-  if (runs.empty()) return st;
   ParamVec sq = ParamVec::Zero();
   for (const auto& r : runs) {
+    if (refused && r.*refused) {
+      if (st.refused++ == 0 && refusal) st.refusal = r.*refusal;
+      continue;
+    }
     const ParamVec& e = r.*error;
     st.mean += e;
     sq += e.cwiseProduct(e);
     st.sigma += r.*sigma;
   }
-  const double n = static_cast<double>(runs.size());
+  if (runs.size() == static_cast<size_t>(st.refused)) return st;
+  const double n = static_cast<double>(runs.size() - static_cast<size_t>(st.refused));
   st.mean /= n;
   st.rms = (sq / n).cwiseSqrt();
   st.sigma /= n;
   return st;
 }
 
-TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set) {
+TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set,
+                            std::vector<TermSetOutcome> MonteCarloRun::*outcomes,
+                            const std::string& method) {
   TermSetStats st;
+  st.method = method;
   st.terms = set;
-  if (runs.empty()) return st;
   TermVec sq = TermVec::Zero();
   for (const auto& r : runs) {
-    const TermSetOutcome& o = r.term_sets[k];
+    const TermSetOutcome& o = (r.*outcomes)[k];
+    if (o.refused) {
+      if (st.refused++ == 0) st.refusal = o.refusal;
+      continue;
+    }
     st.mean += o.error;
     sq += o.error.cwiseProduct(o.error);
     st.sigma += o.sigma;
     st.not_converged += o.converged ? 0 : 1;
   }
-  const double n = static_cast<double>(runs.size());
+  if (runs.size() == static_cast<size_t>(st.refused)) return st;
+  const double n = static_cast<double>(runs.size() - static_cast<size_t>(st.refused));
   st.mean /= n;
   st.rms = (sq / n).cwiseSqrt();
   st.sigma /= n;
@@ -150,9 +193,15 @@ MonteCarloResult run_monte_carlo(const sim::Scenario& s, const MonteCarloOptions
   res.systematic = error_stats(res.runs, false);
   if (opt.separated) res.separated = error_stats(res.runs, true);
   if (opt.kalman)
-    res.kalman = error_stats(res.runs, &MonteCarloRun::kal_error, &MonteCarloRun::kal_sigma);
-  for (size_t k = 0; k < opt.term_sets.size(); ++k)
-    res.term_sets.push_back(term_set_stats(res.runs, k, opt.term_sets[k]));
+    res.kalman = error_stats(res.runs, &MonteCarloRun::kal_error, &MonteCarloRun::kal_sigma,
+                             &MonteCarloRun::kal_refused, &MonteCarloRun::kal_refusal);
+  const std::vector<TermSet> slope_sets = slope_term_sets(opt);
+  for (size_t k = 0; k < slope_sets.size(); ++k)
+    res.term_sets.push_back(term_set_stats(res.runs, k, slope_sets[k]));
+  if (opt.kalman)
+    for (size_t k = 0; k < opt.term_sets.size(); ++k)
+      res.kalman_term_sets.push_back(term_set_stats(res.runs, k, opt.term_sets[k],
+                                                    &MonteCarloRun::kalman_term_sets, "kalman"));
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

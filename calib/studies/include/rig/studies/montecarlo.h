@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "rig/base/imu_errors.h"
@@ -29,7 +30,9 @@ struct MonteCarloOptions {
   /// result does not depend on the start (update < tolerance * sigma).
   bool warm_start = true;
   /// Also solve each run by the slope method with each of these term sets
-  /// (`rigcal montecarlo --terms`), from the same warm start.
+  /// that it observes (slope_term_sets: none with lever or tGA, which act
+  /// only while the table turns), from the same warm start; with `kalman`
+  /// also by the Kalman estimator with each of them.
   std::vector<TermSet> term_sets;
   /// Called after each finished run (from a worker, serialised): (done, total).
   std::function<void(int, int)> progress;
@@ -40,11 +43,17 @@ struct MonteCarloOptions {
 struct TermSetOutcome {
   TermVec error = TermVec::Zero(), sigma = TermVec::Zero();
   bool converged = false;
+  /// The estimator refused the run (InputError: the Kalman innovation
+  /// test, an unobservable term); `refusal` says why; error and sigma stay 0.
+  bool refused = false;
+  std::string refusal;
 };
 
 /// One run's outcome; errors are estimate - truth (SI).
 struct MonteCarloRun {
-  std::vector<TermSetOutcome> term_sets;  ///< one per MonteCarloOptions::term_sets
+  std::vector<TermSetOutcome> term_sets;  ///< one per slope_term_sets(options)
+  /// The Kalman estimator's, one per MonteCarloOptions::term_sets (when kalman).
+  std::vector<TermSetOutcome> kalman_term_sets;
   int index = 0;
   uint64_t seed = 0;
   ParamVec sys_error = ParamVec::Zero(), sys_sigma = ParamVec::Zero();
@@ -55,6 +64,8 @@ struct MonteCarloRun {
   ParamVec kal_error = ParamVec::Zero(), kal_sigma = ParamVec::Zero();  ///< when opt.kalman
   int kal_iterations = 0;
   bool kal_converged = false;
+  bool kal_refused = false;  ///< the Kalman estimator refused the run (kal_refusal says why)
+  std::string kal_refusal;
 };
 
 /// Per-parameter statistics over the runs (SI).
@@ -62,20 +73,28 @@ struct ErrorStats {
   ParamVec mean = ParamVec::Zero();   ///< mean error
   ParamVec rms = ParamVec::Zero();    ///< root-mean-square error
   ParamVec sigma = ParamVec::Zero();  ///< mean predicted 1-sigma
+  /// Runs the estimator refused (left out of the statistics above), and
+  /// the first one's reason.
+  int refused = 0;
+  std::string refusal;
 };
 
 /// The same over all terms, for one term set.
 struct TermSetStats {
+  std::string method = "systematic";  ///< the estimator: "systematic" or "kalman"
   TermSet terms;
   TermVec mean = TermVec::Zero(), rms = TermVec::Zero(), sigma = TermVec::Zero();
   int not_converged = 0;
+  int refused = 0;  ///< runs refused (left out of the statistics), first reason below
+  std::string refusal;
 };
 
 struct MonteCarloResult {
   std::vector<MonteCarloRun> runs;  ///< in index order
   ErrorStats systematic, separated, kalman;
-  std::vector<TermSetStats> term_sets;  ///< one per MonteCarloOptions::term_sets
-  double seconds = 0;                   ///< wall time
+  std::vector<TermSetStats> term_sets;         ///< one per slope_term_sets(options)
+  std::vector<TermSetStats> kalman_term_sets;  ///< one per MonteCarloOptions::term_sets
+  double seconds = 0;                          ///< wall time
 };
 
 /// Emulates run `index` of the study with seed `seed` into `scratch` (its
@@ -84,14 +103,24 @@ struct MonteCarloResult {
 MonteCarloRun run_monte_carlo_case(const sim::Scenario& s, uint64_t seed, int index,
                                    const MonteCarloOptions& opt, sim::MemoryRunSink& scratch);
 
+/// The sets of opt.term_sets the slope method observes (no lever, no tGA).
+std::vector<TermSet> slope_term_sets(const MonteCarloOptions& opt);
+
 /// Statistics of errors and sigmas; `separated` picks the method.
 ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, bool separated);
-/// The same for any method's error and sigma members.
+/// The same for any method's error and sigma members; with `refused`
+/// (and `refusal`), refused runs are counted and left out.
 ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, ParamVec MonteCarloRun::*error,
-                       ParamVec MonteCarloRun::*sigma);
+                       ParamVec MonteCarloRun::*sigma, bool MonteCarloRun::*refused = nullptr,
+                       std::string MonteCarloRun::*refusal = nullptr);
 
-/// Statistics of term set k (MonteCarloOptions::term_sets[k]) over the runs.
-TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set);
+/// Statistics of term set k over the runs (refused runs counted and left
+/// out), for the slope method's outcomes (k into slope_term_sets) or (`outcomes` =
+/// &MonteCarloRun::kalman_term_sets, method "kalman") the Kalman estimator's.
+TermSetStats term_set_stats(
+    const std::vector<MonteCarloRun>& runs, size_t k, const TermSet& set,
+    std::vector<TermSetOutcome> MonteCarloRun::*outcomes = &MonteCarloRun::term_sets,
+    const std::string& method = "systematic");
 
 /// The whole study, parallel over runs. Throws InputError for a bad
 /// scenario (found on the first run).
