@@ -28,7 +28,11 @@ int main(int argc, char** argv) {
       // The driver registry, as rigd's connector will open it.
       const std::string turntable = rig::drivers::check_turntable_spec(cfg.turntable);
       for (const auto& w : cfg.warnings) std::fprintf(stderr, "rigd: warning: %s\n", w.c_str());
-      std::printf("%s: configuration is valid (turntable %s)\n", config.c_str(), turntable.c_str());
+      std::string methods;
+      for (const auto& m : cfg.calibration_methods) methods += (methods.empty() ? "" : ", ") + m;
+      std::printf(
+          "%s: configuration is valid (turntable %s; end-of-run calibration %s, terms %s)\n",
+          config.c_str(), turntable.c_str(), methods.c_str(), cfg.calibration_terms.str().c_str());
       return rig::kExitOk;
     }
     spdlog::set_level(spdlog::level::from_str(cfg.log_level));

@@ -193,6 +193,32 @@ TEST(ControlConfig, ATokenFileOthersMayReadIsRefused) {
   fs::remove_all(dir);
 }
 
+// GIVEN rigd.toml with [calibration] methods = ["kalman", "systematic"],
+//       terms = "core+Ka2", then with method = "kalman", terms = "core+tGA"
+// WHEN rigd checks it
+// THEN the first is valid and --check names the estimators and the term
+//      set; the second exits 2 naming the file, line and key and the reason
+TEST(ControlConfig, CheckNamesTheCalibrationMethodAndRefusesTgaForKalman) {
+  const fs::path dir = make_temp_dir("ctl-calibration");
+  const std::string control = "[control]\nunix = \"" + (dir / "s").string() + "\"\n";
+  std::ofstream(dir / "rigd.toml")
+      << control << "[calibration]\nmethods = [\"kalman\", \"systematic\"]\nterms = \"core+Ka2\"\n";
+  auto [rc, out] = run({bin("rigd"), "--config", (dir / "rigd.toml").string(), "--check"}, dir);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("end-of-run calibration kalman, systematic, terms core+Ka2"),
+            std::string::npos)
+      << out;
+  std::ofstream(dir / "rigd.toml")
+      << control << "[calibration]\nmethod = \"kalman\"\nterms = \"core+tGA\"\n";
+  std::tie(rc, out) = run({bin("rigd"), "--config", (dir / "rigd.toml").string(), "--check"}, dir);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("rigd.toml:5: [calibration] terms = \"core+tGA\": the Kalman method does "
+                     "not estimate tGA yet"),
+            std::string::npos)
+      << out;
+  fs::remove_all(dir);
+}
+
 /// Makes chmod, fchmod and fchmodat fail with EPERM in this process and
 /// what it executes (seccomp), so only a mode set at creation remains.
 bool forbid_chmod() {
