@@ -95,6 +95,7 @@ void summary_section(std::string& o, const ReportData& d, const std::string& ver
   }
   if (d.calibration) {
     row("method", d.calibration->method);
+    row("terms", d.calibration->terms.str());
     if (d.calibration->forced) row("forced", "yes: " + d.calibration->reason);
     row("iterations", text_of(d.calibration_json, "iterations"));
     row("noise-model factor", text_of(d.calibration_json, "noise_model_factor"));
@@ -134,27 +135,31 @@ void terms_section(std::string& o, const ReportData& d) {
   const Calibration& c = *d.calibration;
   o += "<table id=\"term-table\">\n";
   o += tr({"term", "unit", "estimate", "sigma (1&sigma;)", "limit", "margin", "result"}, true);
-  for (int i = 0; i < kNumParams; ++i) {
-    const double u = param_unit_si(i);
-    const AcceptanceTerm* t = find_term(d.acceptance, kParamNames[i]);
+  // Every term of the calibration's set: the 21, then the extended ones.
+  const TermVec value = c.all_errors().k;
+  TermVec sigma = c.extended_sigma;
+  sigma.head<kNumParams>() = c.sigma;
+  for (int i : c.terms.indices()) {
+    const double u = term_unit_si(i);
+    const AcceptanceTerm* t = find_term(d.acceptance, kTermNames[i]);
     std::string limit = "&ndash;", margin = "&ndash;", result = "<td>&ndash;</td>";
     if (t) {
       limit = fmt("%.6g", t->limit) + " " + html_escape(t->unit);
       margin = fmt("%.6g", t->margin);
       result = std::string("<td class=\"") + (t->pass ? "pass\">PASS" : "fail\">FAIL") + "</td>";
     }
-    o += "<tr><td>" + std::string(kParamNames[i]) + "</td><td>" + std::string(param_unit_name(i)) +
-         "</td><td>" + fmt("%.6f", c.parameters.k[i] / u) + "</td><td>" +
-         (c.has_sigma ? fmt("%.6f", c.sigma[i] / u) : std::string("&ndash;")) + "</td><td>" +
-         limit + "</td><td>" + margin + "</td>" + result + "</tr>\n";
+    o += "<tr><td>" + std::string(kTermNames[i]) + "</td><td>" + std::string(term_unit_name(i)) +
+         "</td><td>" + fmt("%.6f", value[i] / u) + "</td><td>" +
+         (c.has_sigma ? fmt("%.6f", sigma[i] / u) : std::string("&ndash;")) + "</td><td>" + limit +
+         "</td><td>" + margin + "</td>" + result + "</tr>\n";
   }
   o += "</table>\n";
   if (d.acceptance) {
-    // Limits on other figures (noise) beside the 21 terms.
+    // Limits on other figures (noise) beside the calibration's terms.
     std::string extra;
     for (const auto& t : d.acceptance->terms) {
       bool is_param = false;
-      for (int i = 0; i < kNumParams; ++i) is_param |= t.name == kParamNames[i];
+      for (int i : c.terms.indices()) is_param |= t.name == kTermNames[i];
       if (is_param) continue;
       extra += "<tr><td>" + html_escape(t.name) + "</td><td>" + html_escape(t.unit) + "</td><td>" +
                fmt("%.6g", t.estimate) + "</td><td>" + fmt("%.6g", t.sigma) + "</td><td>" +

@@ -89,6 +89,34 @@ TEST(ReportHtml, ShowsVerdictTermsLimitsNoiseAndTemperature) {
   EXPECT_EQ(svgs, 4u);
 }
 
+// GIVEN a solved run whose calibration.json is a Kalman calibration of
+//       core+Ka2 (as rigd writes with [calibration] method = "kalman")
+// THEN report.html names the method and the term set, and its term table
+//      lists the 21 and Ka2x..Ka2z in ug/g^2 with their sigma
+TEST(ReportHtml, ShowsEveryTermOfTheCalibrationsSet) {
+  const fs::path dir = solved_run("report-html-ka2");
+  Calibration cal = read_calibration(dir / "calibration.json");
+  cal.method = "kalman";
+  cal.terms = TermSet::parse("core+Ka2");
+  cal.extended[Ka2x] = 20 * kMicroGPerG2;
+  cal.extended_sigma[Ka2x] = 1.5 * kMicroGPerG2;
+  cal.extended[Ka2z] = -3 * kMicroGPerG2;
+  cal.extended_sigma[Ka2z] = 0.25 * kMicroGPerG2;
+  write_calibration(dir / "calibration.json", cal);
+  const std::string h = render_report_html(load_report_data(dir));
+  EXPECT_NE(h.find("<td>kalman</td>"), std::string::npos);
+  EXPECT_NE(h.find("<td>core+Ka2</td>"), std::string::npos);
+  for (int i = 0; i < kNumParams; ++i)
+    EXPECT_NE(h.find("<tr><td>" + std::string(kParamNames[i]) + "</td>"), std::string::npos)
+        << kParamNames[i];
+  EXPECT_NE(h.find("<tr><td>Ka2x</td><td>ug/g^2</td><td>20.000000</td><td>1.500000</td>"),
+            std::string::npos)
+      << h.substr(h.find("term-table"), 4000);
+  EXPECT_NE(h.find("<tr><td>Ka2z</td><td>ug/g^2</td><td>-3.000000</td><td>0.250000</td>"),
+            std::string::npos);
+  EXPECT_EQ(h.find("<tr><td>Lyx</td>"), std::string::npos);  // not in the set
+}
+
 // GIVEN a run without acceptance.json and two past calibrations
 // THEN the verdict says there are no limits and the history table lists both
 TEST(ReportHtml, WithoutLimitsAndWithHistory) {
