@@ -1,7 +1,6 @@
 #include "rig/daemon/config.h"
 
 #include <toml++/toml.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
