@@ -62,8 +62,8 @@ TEST(Config, CalibrationTermsAreParsedAndCheckedForTheSlopeMethod) {
 
 // [calibration] method picks the end-of-run estimator, methods runs several
 // (the first writes calibration.json); unknown, repeated, empty or doubly
-// given ones are refused naming the key, and the Kalman method refuses the
-// terms it does not estimate (lever, tGA) with the reason.
+// given ones are refused naming the key; lever and tGA are taken by the
+// Kalman method alone, refused for the slope method with the reason.
 TEST(Config, CalibrationMethodIsParsedAndChecked) {
   EXPECT_EQ(parse_config("", "rigd.toml").calibration_methods,
             std::vector<std::string>{"systematic"});

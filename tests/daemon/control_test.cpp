@@ -198,7 +198,7 @@ TEST(ControlConfig, ATokenFileOthersMayReadIsRefused) {
 // WHEN rigd checks it
 // THEN the first is valid and --check names the estimators and the term
 //      set; the second exits 2 naming the file, line and key and the reason
-TEST(ControlConfig, CheckNamesTheCalibrationMethodAndRefusesTgaForKalman) {
+TEST(ControlConfig, CheckNamesTheCalibrationMethodAndRefusesTgaForTheSlopeMethod) {
   const fs::path dir = make_temp_dir("ctl-calibration");
   const std::string control = "[control]\nunix = \"" + (dir / "s").string() + "\"\n";
   std::ofstream(dir / "rigd.toml")
@@ -209,11 +209,17 @@ TEST(ControlConfig, CheckNamesTheCalibrationMethodAndRefusesTgaForKalman) {
             std::string::npos)
       << out;
   std::ofstream(dir / "rigd.toml")
-      << control << "[calibration]\nmethod = \"kalman\"\nterms = \"core+tGA\"\n";
+      << control << "[calibration]\nmethod = \"kalman\"\nterms = \"core+Ka2+lever+tGA\"\n";
+  std::tie(rc, out) = run({bin("rigd"), "--config", (dir / "rigd.toml").string(), "--check"}, dir);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("end-of-run calibration kalman, terms core+Ka2+lever+tGA"), std::string::npos)
+      << out;
+  std::ofstream(dir / "rigd.toml")
+      << control << "[calibration]\nmethods = [\"kalman\", \"systematic\"]\nterms = \"core+tGA\"\n";
   std::tie(rc, out) = run({bin("rigd"), "--config", (dir / "rigd.toml").string(), "--check"}, dir);
   EXPECT_EQ(rc, 2) << out;
-  EXPECT_NE(out.find("rigd.toml:5: [calibration] terms = \"core+tGA\": the Kalman method does "
-                     "not estimate tGA yet"),
+  EXPECT_NE(out.find("rigd.toml:5: [calibration] terms = \"core+tGA\": the end-of-run slope "
+                     "method cannot observe lever or tGA"),
             std::string::npos)
       << out;
   fs::remove_all(dir);

@@ -91,8 +91,8 @@ struct Config {
   /// calibration.json, the others go beside it (run_solve.h).
   std::vector<std::string> calibration_methods = {"systematic"};
   /// The terms they estimate ([calibration] terms, e.g. "core+Ka2"); lever
-  /// and tGA are refused (the slope method cannot observe them, the Kalman
-  /// method does not estimate them yet).
+  /// and tGA only with the Kalman method alone (the slope method cannot
+  /// observe them).
   TermSet calibration_terms;
   // [log]
   std::string log_level = "info";
