@@ -8,26 +8,12 @@
 #include <Eigen/Core>
 #include <array>
 
-#include "rig/base/table_axes.h"
-#include "rig/base/units.h"
+#include "rig/calib/nominal_trajectory.h"
 #include "rig/calib/step_observation.h"
 #include "rig/proto/plan.h"
 #include "rig/proto/run_format.h"
 
 namespace rig {
-
-/// One axis of the nominal table; the plan's timing gives the rotations'
-/// rate and acceleration, these the position moves (and cap the rotations).
-struct NominalAxis {
-  double max_rate_radps = 20.0 * kDeg;    ///< (rad/s)
-  double max_accel_radps2 = 10.0 * kDeg;  ///< (rad/s^2)
-  bool soft_limited = false;              ///< false: slip rings, positions reached the short way
-};
-
-struct NominalRig {
-  RunInfo info;  ///< site, geometry, base azimuth, IMU rate of the run
-  std::array<NominalAxis, base::kNumAxes> axes{};
-};
 
 /// The plan run on an ideal rig: exact increments of the nominal trajectory
 /// (samples ending at k / imu_rate_hz), the steps' windows and the static
