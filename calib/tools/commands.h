@@ -21,6 +21,7 @@ Command add_navtest_command(CLI::App& app);
 Command add_history_command(CLI::App& app);
 Command add_diff_command(CLI::App& app);
 Command add_export_command(CLI::App& app);
+Command add_design_command(CLI::App& app);
 
 /// After a solve (cmd_records.cpp): checks `calibration` (a rig-calibration/1
 /// document of the run in `run_dir`) against `acceptance_file` (none: the

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
       rig::rigcal::add_navtest_command(app),    rig::rigcal::add_history_command(app),
       rig::rigcal::add_diff_command(app),       rig::rigcal::add_export_command(app),
       rig::rigcal::add_allan_command(app),      rig::rigcal::add_report_command(app),
+      rig::rigcal::add_design_command(app),
   };
   return rig::run_tool(app, argc, argv, [&]() -> int {
     for (const auto& c : commands)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -198,6 +199,67 @@ Plan read_plan_file(const std::filesystem::path& file) {
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_plan_text(ss.str(), file.string());
+}
+
+namespace {
+std::string toml_number(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  std::string t(b);
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
+  return t;
+}
+std::string toml_string(const std::string& v) {
+  std::string out = "\"";
+  for (unsigned char c : v) {
+    if (c == '"' || c == '\\') {
+      out.push_back('\\');
+      out.push_back(static_cast<char>(c));
+    } else if (c < 0x20 || c == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      out += b;
+    } else {
+      out.push_back(static_cast<char>(c));
+    }
+  }
+  return out + "\"";
+}
+}  // namespace
+
+std::string plan_file_text(const Plan& plan, const std::string& comment) {
+  static const char* const kAxisNames[base::kNumAxes] = {"outer", "middle", "inner"};
+  std::string t;
+  size_t a = 0;
+  while (!comment.empty() && a <= comment.size()) {
+    const size_t b = std::min(comment.find('\n', a), comment.size());
+    t += "# " + comment.substr(a, b - a) + "\n";
+    a = b + 1;
+  }
+  t += "name = " + toml_string(plan.name) + "\n";
+  const PlanDefaults& d = plan.defaults;
+  if (d.align_s) t += "align_s = " + toml_number(*d.align_s) + "\n";
+  if (d.dwell_s) t += "dwell_s = " + toml_number(*d.dwell_s) + "\n";
+  if (d.settle_s) t += "settle_s = " + toml_number(*d.settle_s) + "\n";
+  if (d.rate_radps) t += "rate_dps = " + toml_number(*d.rate_radps / kDeg) + "\n";
+  if (d.accel_radps2) t += "accel_dps2 = " + toml_number(*d.accel_radps2 / kDeg) + "\n";
+  for (const PlanPosition& p : plan.positions) {
+    t += "\n[[position]]\n";
+    for (int x = 0; x < base::kNumAxes; ++x)
+      if (p.angle_rad[x])
+        t += std::string(kAxisNames[x]) + "_deg = " + toml_number(*p.angle_rad[x] / kDeg) + "\n";
+    if (p.align_s && !p.rotations.empty()) t += "align_s = " + toml_number(*p.align_s) + "\n";
+    if (p.static_s > 0) t += "static_s = " + toml_number(p.static_s) + "\n";
+    for (const PlanRotation& r : p.rotations) {
+      t += "  [[position.rotation]]\n";
+      t += std::string("  axis = \"") + kAxisNames[r.axis] + "\"\n";
+      t += "  angle_deg = " + toml_number(r.angle_rad / kDeg) + "\n";
+      if (r.rate_radps > 0) t += "  rate_dps = " + toml_number(r.rate_radps / kDeg) + "\n";
+      if (r.accel_radps2 > 0) t += "  accel_dps2 = " + toml_number(r.accel_radps2 / kDeg) + "\n";
+      if (r.dwell_s) t += "  dwell_s = " + toml_number(*r.dwell_s) + "\n";
+    }
+  }
+  return t;
 }
 
 }  // namespace rig

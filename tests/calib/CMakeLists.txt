@@ -9,6 +9,8 @@ rig_add_gtest(calib_tests
   plan_test.cpp
   run_quality_test.cpp
   plan_observation_test.cpp
+  plan_covariance_test.cpp
+  design_files_test.cpp
   allan_test.cpp
   report_html_test.cpp
   extended_terms_test.cpp)

@@ -52,4 +52,8 @@ rig_add_fuzzer(acceptance_json rig_proto)
 target_sources(fuzz_acceptance_json PRIVATE ${R}/calib/src/acceptance_file.cpp)
 target_include_directories(fuzz_acceptance_json PRIVATE ${R}/calib/include)
 target_link_libraries(fuzz_acceptance_json PRIVATE nlohmann_json::nlohmann_json)
+# rigcal design's table, targets and budget: their one source file from rig_calib.
+rig_add_fuzzer(design rig_proto)
+target_sources(fuzz_design PRIVATE ${R}/calib/src/design_files.cpp)
+target_include_directories(fuzz_design PRIVATE ${R}/calib/include)
 add_custom_target(fuzzers DEPENDS ${RIG_FUZZERS})

@@ -144,5 +144,10 @@ Plan equal_interval_plan();
 Plan read_plan_file(const std::filesystem::path& file);
 /// Same, from text; `where` names the source in messages.
 Plan parse_plan_text(const std::string& text, const std::string& where);
+/// A plan file's text (TOML, every value the plan holds; angles and rates in
+/// deg, full precision): parse_plan_text of it gives the plan back (angles
+/// to the last bit of their deg conversion). `comment` lines (each prefixed
+/// with "# ") go first.
+std::string plan_file_text(const Plan& plan, const std::string& comment = "");
 
 }  // namespace rig
