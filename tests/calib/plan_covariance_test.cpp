@@ -143,3 +143,31 @@ TEST(PlanCovariance, KalmanEqualsTheAllSamplesCramerRaoBound) {
                 align_s, 100 * worst);
   }
 }
+
+// GIVEN a plan that turns only the outer axis at one position
+// WHEN its covariance is predicted by either method
+// THEN it is reported unobservable, naming terms, and a slope-method set
+//      with lever arms is refused
+TEST(PlanCovariance, UnobservablePlansAndSetsAreReported) {
+  const sim::Scenario s = sim::paper_scenario();
+  Plan p;
+  p.name = "outer only";
+  PlanPosition pos;
+  pos.angle_rad = {0.0, 0.0, 0.0};
+  pos.rotations.assign(8, PlanRotation{base::Axis::outer, 0.5 * kPi, 0.0, 0.0, std::nullopt});
+  p.positions.push_back(pos);
+  PlanTiming t;
+  t.align_s = t.dwell_s = 30;
+  t.rate_radps = 5 * kDeg;
+  const NominalTrajectory traj(p, t, nominal_rig_of(s, 100));
+  for (const PlanMethod m : {PlanMethod::systematic, PlanMethod::kalman}) {
+    const PlanCovariance c = predict_plan_covariance(m, traj, paper_noise());
+    EXPECT_FALSE(c.observable()) << plan_method_name(m);
+    EXPECT_FALSE(c.unobservable.empty()) << plan_method_name(m);
+    EXPECT_LT(c.rank, kNumParams) << plan_method_name(m);
+  }
+  PlanCovarianceOptions lever;
+  lever.terms = TermSet::parse("core+lever");
+  EXPECT_THROW(predict_systematic(traj, paper_noise(), lever), InputError);
+  EXPECT_THROW(predict_kalman(traj, paper_noise(), lever), InputError);
+}

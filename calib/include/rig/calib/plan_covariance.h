@@ -5,11 +5,11 @@
 //    Phi block and noise influences come from the same linear error model as
 //    observe_step, in closed form over the alignment window and the dwell
 //    (constant attitude: series in the Earth rate, the dwell fit's slope
-//    functional applied analytically) and in blocks of <= 1 deg over the
+//    functional applied analytically) and in blocks of <= 0.5 deg over the
 //    rotation; Cov(Y2) by y2_noise_covariance, the solver's own;
 //  - the Kalman estimator (kalman_filter.h): the covariance of its filter
-//    along the trajectory, blocks of kalman_block_model() of <= 2 deg in
-//    motion and a few seconds at rest, minus the prior's information (the
+//    along the trajectory, blocks of kalman_block_model() of <= 1 deg and
+//    2 s in motion and 10 s at rest, minus the prior's information (the
 //    Cramer-Rao bound, as cramer_rao_bound computes it from all samples).
 // Both run in a few milliseconds for a 16-step plan (tests/bench).
 #pragma once
