@@ -19,7 +19,10 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Shortest window a design uses (s): the solvers refuse below 5 s.
 constexpr double kMinWindowS = 6.0;
-constexpr int kMaxRateLevel = 3;  ///< rates down to 1/8 of the table's limit
+/// Rate levels: the table's limit / sqrt(2)^level, down to 1/32 of it (the
+/// slope method likes slow turns: a gyro bias acts on the attitude for the
+/// whole turn, which is how its dwell slopes see it).
+constexpr int kMaxRateLevel = 10;
 
 std::string fmt(const char* f, double v) {
   char b[64];
@@ -60,8 +63,8 @@ Plan chain_plan(const Chain& c, const DesignTable& t, double D) {
     PlanRotation r;
     r.axis = tu.axis;
     r.angle_rad = tu.quarters * 0.5 * kPi;
-    r.rate_radps = std::max(kMinPlanRateRadps, t.rig.axes[tu.axis].max_rate_radps /
-                                                   static_cast<double>(1 << c.rate_level));
+    r.rate_radps = std::max(kMinPlanRateRadps,
+                            t.rig.axes[tu.axis].max_rate_radps * std::pow(0.5, 0.5 * c.rate_level));
     r.accel_radps2 = t.rig.axes[tu.axis].max_accel_radps2;
     r.dwell_s = (c.share.empty() ? 1.0 : c.share[k]) * D;
     pos.rotations.push_back(r);
@@ -171,7 +174,8 @@ Chain structured_chain(int K, const std::vector<int>& axes) {
 Chain random_chain(int K, const std::vector<int>& axes, std::mt19937_64& rng) {
   Chain c;
   std::uniform_int_distribution<int> ax(0, static_cast<int>(axes.size()) - 1), coin(0, 1),
-      start(0, 7), size(0, 3);
+      start(0, 7), size(0, 3), level(0, kMaxRateLevel);
+  c.rate_level = level(rng);
   for (int a : axes) c.start[a] = start(rng);
   for (int k = 0; k < K; ++k)
     c.turns.push_back(Turn{axes[ax(rng)], (coin(rng) ? 1 : -1) * (size(rng) == 0 ? 2 : 1)});
@@ -208,7 +212,8 @@ void mutate(Chain& c, const std::vector<int>& axes, std::mt19937_64& rng) {
       std::swap(c.turns[pick(rng)], c.turns[pick(rng)]);
       break;
     case 5:
-      c.rate_level = std::clamp(c.rate_level + (coin(rng) ? 1 : -1), 0, kMaxRateLevel);
+      c.rate_level =
+          std::clamp(c.rate_level + (coin(rng) ? 1 : -1) * (1 + coin(rng)), 0, kMaxRateLevel);
       break;
     default: {
       double& s = coin(rng) ? c.share[pick(rng)] : c.align_share;
@@ -327,6 +332,15 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
       };
       Chain cur = structured_chain(K, axes);
       Candidate cur_c = eval_chain(cur);
+      {
+        Chain slow = cur;  // the same at about 1/6 of the rate limit
+        slow.rate_level = 5;
+        Candidate sc = eval_chain(slow);
+        if (sc.objective < cur_c.objective) {
+          cur = slow;
+          cur_c = sc;
+        }
+      }
       for (int r = 0; r < 4; ++r) {
         Chain c = random_chain(K, axes, rng);
         Candidate cc = eval_chain(c);
@@ -382,7 +396,7 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
     };
     for (const T& t : {T{&paper, "the paper's four-position geometry"},
                        T{&psins, "the PSINS-style 19-position chain"}}) {
-      for (double rate : {5.0 * kDeg, 20.0 * kDeg}) {
+      for (double rate : {1.0 * kDeg, 5.0 * kDeg, 20.0 * kDeg}) {
         Candidate c = ev.evaluate([&](double D) { return scaled_template(*t.p, table, D, rate); });
         if (c.objective < chosen.objective) {
           chosen = std::move(c);

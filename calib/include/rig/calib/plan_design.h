@@ -6,8 +6,8 @@
 // The search space: one position (start angles in 45-deg steps) followed by
 // a chain of K turns of +-90 or +-180 deg about the axes that may move (a
 // step's alignment is the previous step's dwell, so every static second
-// serves twice), one cruise rate (the table's limit or a binary fraction of
-// it), per-step dwells and the first alignment filling the budget; plus the
+// serves twice), one cruise rate (the table's limit / sqrt(2)^level, down
+// to 1/32 of it), per-step dwells and the first alignment filling the budget; plus the
 // paper's four-position geometry and the PSINS-style 19-position chain with
 // their windows scaled to the budget. Per K: seeded random and structured
 // starts, then hill climbing on single changes (a turn's axis, sense or
