@@ -3,6 +3,7 @@
 // input refused with exit 2 and one line saying what and by how much.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -37,8 +38,10 @@ TEST(DesignCli, WritesAPlanThatLoadsAndFitsTheBudgetTheSameForTheSameSeed) {
   //      the same plan file both times, which read_plan_file loads and whose
   //      nominal run lasts at most 20 min
   const auto dir = fresh_dir("design_cli");
+  // b on one thread: the result does not depend on the threads either.
   for (const char* out : {"a.toml", "b.toml"})
-    ASSERT_EQ(rigcal("design --budget 20min --seed 5 --iterations 15 -o " + (dir / out).string(),
+    ASSERT_EQ(rigcal("design --budget 20min --seed 5 --iterations 15 --threads " +
+                         std::string(out[0] == 'a' ? "2" : "1") + " -o " + (dir / out).string(),
                      dir / (std::string(out) + ".log")),
               0)
         << slurp(dir / (std::string(out) + ".log"));
@@ -51,6 +54,35 @@ TEST(DesignCli, WritesAPlanThatLoadsAndFitsTheBudgetTheSameForTheSameSeed) {
   EXPECT_GE(p.step_count(), 7);
   EXPECT_LE(plan_duration_s(p), 1200.0 + 1e-6);
   EXPECT_GT(plan_duration_s(p), 1200.0 - 1.0);
+}
+
+TEST(PlanDesign, DOptimalObjectiveIsTheLogDetOfTheWrittenPlansPrediction) {
+  // GIVEN the paper rig and noise, targets = the paper plan's slope sigma
+  // WHEN a 15-min d-optimal slope-method design runs (a short search)
+  // THEN the plan fits the budget and the table, is observable, and its
+  //      objective is the log det of its predicted normalised covariance,
+  //      below that of the structured start alone (the search improves)
+  const sim::Scenario s = sim::paper_scenario();
+  DesignTable table;
+  table.rig = studies::scenario_nominal_rig(s);
+  DesignOptions opt;
+  opt.budget_s = 900;
+  opt.objective = DesignObjective::d_optimal;
+  opt.q = studies::scenario_noise_densities(s);
+  opt.threads = 1;
+  opt.iterations = 10;
+  opt.targets =
+      predict_systematic(NominalTrajectory(equal_interval_plan(), PlanTiming{}, table.rig), opt.q)
+          .sigma;
+  const DesignResult r = design_plan(table, opt);
+  EXPECT_TRUE(r.covariance.observable());
+  EXPECT_TRUE(plan_fits_table(r.plan, table));
+  EXPECT_LE(r.covariance.duration_s, 900 + 1e-6);
+  EXPECT_NEAR(r.objective, design_log_det(r.covariance, opt.targets), 1e-9);
+  EXPECT_NEAR(r.geometric_normalised, std::exp(r.objective / 42.0), 1e-9);
+  DesignOptions none = opt;
+  none.iterations = 0;
+  EXPECT_LE(r.objective, design_plan(table, none).objective);
 }
 
 TEST(DesignCli, KeepsTheTablesLimits) {
