@@ -320,7 +320,21 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
     if (opt.method == PlanMethod::kalman || 3 * K >= opt.terms.size()) lengths.push_back(K);
   const int n = static_cast<int>(lengths.size());
   std::vector<Candidate> best(n);
+  std::vector<Chain> best_chain(n);
   std::vector<int> evals(n, 0);
+  // Hill climbing from `cur` (objective `cur_c`) with `rng`.
+  auto climb = [&](Evaluator& ev, std::mt19937_64& rng, Chain& cur, Candidate& cur_c, int count) {
+    if (!std::isfinite(cur_c.objective)) return;
+    for (int it = 0; it < count; ++it) {
+      Chain c = cur;
+      mutate(c, axes, rng);
+      Candidate cc = ev.evaluate([&](double D) { return chain_plan(c, table, D); });
+      if (cc.objective < cur_c.objective) {
+        cur = std::move(c);
+        cur_c = std::move(cc);
+      }
+    }
+  };
   std::atomic<int> next{0};
   auto worker = [&] {
     for (int i; (i = next.fetch_add(1)) < n;) {
@@ -349,17 +363,7 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
           cur_c = cc;
         }
       }
-      if (std::isfinite(cur_c.objective)) {
-        for (int it = 0; it < opt.iterations; ++it) {
-          Chain c = cur;
-          mutate(c, axes, rng);
-          Candidate cc = eval_chain(c);
-          if (cc.objective < cur_c.objective) {
-            cur = std::move(c);
-            cur_c = std::move(cc);
-          }
-        }
-      }
+      climb(ev, rng, cur, cur_c, opt.iterations);
       evals[i] = ev.evaluations;
       progress("design: " + std::to_string(K) + " turns: " +
                (std::isfinite(cur_c.objective)
@@ -367,14 +371,41 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
                           std::to_string(ev.evaluations) + " plans)"
                     : std::string("no observable plan in the budget")));
       best[i] = std::move(cur_c);
+      best_chain[i] = std::move(cur);
     }
   };
   const int threads = std::clamp(
       opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency()), 1, 2);
-  std::vector<std::thread> pool;
-  for (int k = 1; k < threads; ++k) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
+  auto run_pool = [&](const std::function<void()>& w) {
+    next = 0;
+    std::vector<std::thread> pool;
+    for (int k = 1; k < threads; ++k) pool.emplace_back(w);
+    w();
+    for (auto& th : pool) th.join();
+  };
+  run_pool(worker);
+  // Polish: the two best lengths climb twice as long again, each with a
+  // generator of its own (seed, K, stage 2).
+  {
+    std::vector<int> order(n);
+    for (int i = 0; i < n; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return best[a].objective < best[b].objective; });
+    const int top = std::min(2, n);
+    run_pool([&] {
+      for (int j; (j = next.fetch_add(1)) < top;) {
+        const int i = order[j];
+        if (!std::isfinite(best[i].objective)) continue;
+        Evaluator ev(table, opt);
+        std::mt19937_64 rng(opt.seed * 1000003ull + static_cast<uint64_t>(lengths[i]) + 7777777ull);
+        const double before = best[i].objective;
+        climb(ev, rng, best_chain[i], best[i], 2 * opt.iterations);
+        evals[i] += ev.evaluations;
+        progress("design: polish " + std::to_string(lengths[i]) + " turns: objective " +
+                 fmt("%.4g", before) + " -> " + fmt("%.4g", best[i].objective));
+      }
+    });
+  }
 
   DesignResult res;
   Candidate chosen;

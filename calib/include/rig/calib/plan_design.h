@@ -11,7 +11,8 @@
 // paper's four-position geometry and the PSINS-style 19-position chain with
 // their windows scaled to the budget. Per K: seeded random and structured
 // starts, then hill climbing on single changes (a turn's axis, sense or
-// size, a start angle, two turns swapped, the rate, a dwell's share). K runs
+// size, a start angle, two turns swapped, the rate, a dwell's share), and
+// the two best lengths climb twice as long again (polish). K runs
 // in parallel, each with its own generator (seed, K): the result depends on
 // the seed only.
 #pragma once
