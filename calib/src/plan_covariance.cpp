@@ -281,13 +281,17 @@ void fill_from(PlanCovariance& pc, const std::vector<int>& estimated, int rank, 
     pc.sigma[estimated[c]] = std::sqrt(std::max(0.0, cov(c, c)));
 }
 
+/// The filter's covariance with N parameter states, the terms `idx`
+/// (TermVec indices, N of them: the set's own, so a set is propagated at
+/// its size), returned over all terms (zero outside idx).
 template <int N>
-Eigen::Matrix<double, N, N> kalman_covariance_n(const NominalTrajectory& traj,
-                                                const NoiseDensities& q, const TermVec& prior_all,
-                                                const PlanCovarianceOptions& opt) {
+TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities& q,
+                            const TermVec& prior_all, const std::vector<int>& idx,
+                            const PlanCovarianceOptions& opt) {
   using Mat6xK = Eigen::Matrix<double, 6, N>;
   using MatK = Eigen::Matrix<double, N, N>;
-  const Eigen::Matrix<double, N, 1> prior = prior_all.template head<N>();
+  Eigen::Matrix<double, N, 1> prior;
+  for (int c = 0; c < N; ++c) prior[c] = prior_all[idx[c]];
   const KalmanPassOptions& ko = opt.kalman;
   const Vec3 w_ie_n = traj.rig().info.site.w_ie_n();
   Mat6 Pxx = Mat6::Zero();
@@ -300,7 +304,10 @@ Eigen::Matrix<double, N, N> kalman_covariance_n(const NominalTrajectory& traj,
   const double R = ko.velocity_sigma_mps * ko.velocity_sigma_mps;
   for_each_block(
       traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
-      opt.kalman_motion_block_s, opt.kalman_static_block_s, opt.kalman_block_turn_rad,
+      opt.kalman_motion_block_s, opt.kalman_static_block_s,
+      opt.terms.has(TermGroup::gsens)
+          ? std::min(opt.kalman_block_turn_rad, opt.kalman_block_turn_gsens_rad)
+          : opt.kalman_block_turn_rad,
       [&](const BlockState& bs) {
         const double d = bs.t1 - bs.t0;
         const Mat3& C0 = bs.s0.C;
@@ -311,7 +318,8 @@ Eigen::Matrix<double, N, N> kalman_covariance_n(const NominalTrajectory& traj,
         const Vec3 wdot_b = (bs.s1.w - bs.s0.w) / d;
         const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
         const KalmanBlockModel m = kalman_block_model(C0, C1, w_b, f_b, w_ie_n, d, wdot_b, fdot_b);
-        const Mat6xK B = m.B.template leftCols<N>() * S0;
+        Mat6xK B;
+        for (int c = 0; c < N; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
         const Mat6 U = m.A * Pxx + B * Pxk.transpose();
         Pxk = (m.A * Pxk + B * Pkk).eval();
         Pxx = U * m.A.transpose() + Pxk * B.transpose();
@@ -332,7 +340,11 @@ Eigen::Matrix<double, N, N> kalman_covariance_n(const NominalTrajectory& traj,
         Pxx = (0.5 * (Pxx + Pxx.transpose())).eval();
         Pkk = (0.5 * (Pkk + Pkk.transpose())).eval();
       });
-  return S0 * Pkk * S0;
+  const MatK Pk = S0 * Pkk * S0;
+  TermMat P = TermMat::Zero();
+  for (int a = 0; a < N; ++a)
+    for (int b = 0; b < N; ++b) P(idx[a], idx[b]) = Pk(a, b);
+  return P;
 }
 
 }  // namespace
@@ -388,14 +400,25 @@ PlanCovariance predict_kalman(const NominalTrajectory& traj, const NoiseDensitie
   pc.terms = opt.terms;
   pc.duration_s = traj.end_s();
   const TermVec prior = kalman_default_prior_sigma(opt.terms);
-  TermMat P = TermMat::Zero();
-  if (opt.terms.is_core())
-    P.topLeftCorner<kNumParams, kNumParams>() =
-        kalman_covariance_n<kNumParams>(traj, q, prior, opt);
-  else if (opt.terms == TermSet::core().with(TermGroup::Ka2))
-    P.topLeftCorner<Ka2z + 1, Ka2z + 1>() = kalman_covariance_n<Ka2z + 1>(traj, q, prior, opt);
-  else
-    P = kalman_covariance_n<kNumTerms>(traj, q, prior, opt);
+  // The sets the filter supports (core, Ka2, gsens): 21, 24, 30, 33 states.
+  const std::vector<int> idx = opt.terms.indices();
+  TermMat P;
+  switch (idx.size()) {
+    case kNumParams:
+      P = kalman_covariance_n<kNumParams>(traj, q, prior, idx, opt);
+      break;
+    case kNumParams + 3:
+      P = kalman_covariance_n<kNumParams + 3>(traj, q, prior, idx, opt);
+      break;
+    case kNumParams + 9:
+      P = kalman_covariance_n<kNumParams + 9>(traj, q, prior, idx, opt);
+      break;
+    case kNumParams + 12:
+      P = kalman_covariance_n<kNumParams + 12>(traj, q, prior, idx, opt);
+      break;
+    default:
+      throw InputError("term set " + opt.terms.str() + ": no predicted Kalman covariance for it");
+  }
   const Observability o = observability_of(P, prior);
   const std::vector<int> estimated = opt.terms.indices();
   const int m = static_cast<int>(estimated.size());

@@ -10,6 +10,7 @@
 #include <cstdio>
 
 #include "rig/calib/cramer_rao.h"
+#include "rig/calib/kalman_filter.h"
 #include "rig/calib/least_squares.h"
 #include "rig/calib/plan_observation.h"
 #include "rig/calib/systematic_solver.h"
@@ -170,4 +171,41 @@ TEST(PlanCovariance, UnobservablePlansAndSetsAreReported) {
   lever.terms = TermSet::parse("core+lever");
   EXPECT_THROW(predict_systematic(traj, paper_noise(), lever), InputError);
   EXPECT_THROW(predict_kalman(traj, paper_noise(), lever), InputError);
+}
+
+// GIVEN the compressed paper plan and the term sets core+Ka2, core+gsens
+// WHEN the Kalman covariance is predicted (the set's own state size) and
+//      the 46-state filter runs over all samples of the nominal run
+// THEN every sigma of the bound (prior information removed from both)
+//      agrees to 2 %
+TEST(PlanCovariance, KalmanOverTermSetsEqualsTheAllSamplesFilter) {
+  const NoiseDensities q = paper_noise();
+  const sim::Scenario s = compressed_paper(50);
+  const NominalRig rig = nominal_rig_of(s, 50);
+  const rig::Run run = nominal_run(s.plan, s.timing, rig);
+  const NominalTrajectory traj(s.plan, s.timing, rig);
+  for (const char* set : {"core+Ka2", "core+gsens"}) {
+    PlanCovarianceOptions opt;
+    opt.terms = TermSet::parse(set);
+    const PlanCovariance fast = predict_kalman(traj, q, opt);
+    ASSERT_TRUE(fast.observable()) << set;
+    const TermVec prior = kalman_default_prior_sigma(opt.terms);
+    const KalmanPass pass = kalman_pass(run, Compensator{}, q, prior);
+    const auto idx = opt.terms.indices();
+    const int m = static_cast<int>(idx.size());
+    Eigen::MatrixXd Pw(m, m);
+    for (int a = 0; a < m; ++a)
+      for (int b = 0; b < m; ++b)
+        Pw(a, b) = pass.P(idx[a], idx[b]) / (prior[idx[a]] * prior[idx[b]]);
+    const Eigen::MatrixXd bound_w = (Pw.inverse() - Eigen::MatrixXd::Identity(m, m)).inverse();
+    double worst = 0;
+    for (int c = 0; c < m; ++c) {
+      const double slow = prior[idx[c]] * std::sqrt(bound_w(c, c));
+      const double rel = std::abs(fast.sigma[idx[c]] / slow - 1);
+      worst = std::max(worst, rel);
+      EXPECT_LT(rel, 0.02) << set << " " << kTermNames[idx[c]];
+    }
+    std::printf("%-10s: Kalman over the set vs all samples, worst sigma difference %.3g %%\n", set,
+                100 * worst);
+  }
 }

@@ -37,6 +37,10 @@ struct PlanCovarianceOptions {
   /// Kalman: blocks in motion turn at most this far (rad) and last at most
   /// kalman_motion_block_s; at rest they last kalman_static_block_s.
   double kalman_block_turn_rad = 1.0 * kDeg;
+  /// ... with gsens in the set (the force changes in the gyro rows while
+  /// the table turns: 1-deg blocks leave 2.5 % on the diagonal Gg terms at
+  /// 5 deg/s, 0.5-deg ones 0.6 %).
+  double kalman_block_turn_gsens_rad = 0.5 * kDeg;
   double kalman_motion_block_s = 2.0;
   double kalman_static_block_s = 10.0;
   KalmanPassOptions kalman;  ///< velocity sigma and the initial attitude prior
