@@ -40,10 +40,16 @@ struct MonteCarloArgs {
   std::string plan;                ///< plan file replacing the scenario's plan
 };
 
-/// "N of M runs refused: <first reason>" when an estimator refused some.
-std::string refused_line(int refused, int runs, const std::string& reason) {
+/// "N of M runs refused (seeds ...): <first reason>" when an estimator
+/// refused some.
+std::string refused_line(int refused, int runs, const std::string& reason,
+                         const std::vector<uint64_t>& seeds) {
+  std::string s;
+  for (size_t i = 0; i < seeds.size() && i < 10; ++i)
+    s += (i ? " " : "") + std::to_string(seeds[i]);
+  if (seeds.size() > 10) s += " ...";
   return std::to_string(refused) + " of " + std::to_string(runs) +
-         " runs refused, left out of the statistics; the first: " + reason;
+         " runs refused, left out of the statistics (seeds " + s + "); the first: " + reason;
 }
 
 nlohmann::json term_set_json(const rig::studies::TermSetStats& st) {
@@ -55,6 +61,8 @@ nlohmann::json term_set_json(const rig::studies::TermSetStats& st) {
                       {"terms", st.terms.str()},
                       {"not_converged", st.not_converged},
                       {"refused", st.refused},
+                      {"refused_seeds", st.refused_seeds},
+                      {"not_converged_seeds", st.not_converged_seeds},
                       {"parameters", p}};
   if (st.refused) j["refusal"] = st.refusal;
   return j;
@@ -67,7 +75,8 @@ void print_term_set(const rig::studies::TermSetStats& st, const rig::studies::Er
   std::printf("\n%s, terms %s (%d not converged) beside %s-21:\n",
               kalman ? "Kalman estimator" : "slope method", st.terms.str().c_str(),
               st.not_converged, kalman ? "Kalman" : "slope");
-  if (st.refused) std::printf("%s\n", refused_line(st.refused, runs, st.refusal).c_str());
+  if (st.refused)
+    std::printf("%s\n", refused_line(st.refused, runs, st.refusal, st.refused_seeds).c_str());
   if (st.refused == runs) return;
   std::printf("%-5s %-7s |%10s%10s%10s%8s |%10s%10s\n", "param", "unit", "mean", "RMS", "sigma",
               "RMS/sig", "21 mean", "21 RMS");
@@ -118,7 +127,8 @@ void print_table(const rig::studies::MonteCarloResult& r, int runs, bool with_pa
 /// The Kalman estimator's statistics beside the Cramer-Rao bound.
 void print_kalman_table(const rig::studies::ErrorStats& k, const ParamVec& bound, int runs) {
   std::printf("\nKalman estimator; CRB = Cramer-Rao bound of the plan from all samples\n");
-  if (k.refused) std::printf("%s\n", refused_line(k.refused, runs, k.refusal).c_str());
+  if (k.refused)
+    std::printf("%s\n", refused_line(k.refused, runs, k.refusal, k.refused_seeds).c_str());
   if (k.refused == runs) return;
   std::printf("%-5s %-6s |%10s%10s%10s%8s%10s%8s\n", "param", "unit", "mean", "RMS", "sigma",
               "RMS/sig", "CRB", "RMS/CRB");
@@ -233,6 +243,7 @@ int cmd_montecarlo(const MonteCarloArgs& a) {
   if (opt.kalman) {
     nlohmann::json k = core_estimator_json("kalman", j["kalman"]);
     k["refused"] = r.kalman.refused;
+    k["refused_seeds"] = r.kalman.refused_seeds;
     if (r.kalman.refused) k["refusal"] = r.kalman.refusal;
     est.push_back(k);
   }

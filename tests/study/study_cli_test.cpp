@@ -251,6 +251,7 @@ TEST(MonteCarloCli, RefusedRunsAreCountedAndLeftOut) {
     if (e["terms"] == "core") {
       core_seen = true;
       EXPECT_EQ(e["refused"], 2);
+      EXPECT_EQ(e["refused_seeds"], nlohmann::json::array({1, 2}));  // run i: seed 1 + i
       EXPECT_NE(e["refusal"].get<std::string>().find("try --terms"), std::string::npos) << e;
     } else {
       ext_seen = true;

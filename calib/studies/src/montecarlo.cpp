@@ -111,6 +111,7 @@ ErrorStats error_stats(const std::vector<MonteCarloRun>& runs, ParamVec MonteCar
   for (const auto& r : runs) {
     if (refused && r.*refused) {
       if (st.refused++ == 0 && refusal) st.refusal = r.*refusal;
+      st.refused_seeds.push_back(r.seed);
       continue;
     }
     const ParamVec& e = r.*error;
@@ -137,8 +138,10 @@ TermSetStats term_set_stats(const std::vector<MonteCarloRun>& runs, size_t k, co
     const TermSetOutcome& o = (r.*outcomes)[k];
     if (o.refused) {
       if (st.refused++ == 0) st.refusal = o.refusal;
+      st.refused_seeds.push_back(r.seed);
       continue;
     }
+    if (!o.converged) st.not_converged_seeds.push_back(r.seed);
     st.mean += o.error;
     sq += o.error.cwiseProduct(o.error);
     st.sigma += o.sigma;

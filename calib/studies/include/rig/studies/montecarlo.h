@@ -73,10 +73,11 @@ struct ErrorStats {
   ParamVec mean = ParamVec::Zero();   ///< mean error
   ParamVec rms = ParamVec::Zero();    ///< root-mean-square error
   ParamVec sigma = ParamVec::Zero();  ///< mean predicted 1-sigma
-  /// Runs the estimator refused (left out of the statistics above), and
-  /// the first one's reason.
+  /// Runs the estimator refused (left out of the statistics above), the
+  /// first one's reason and every one's seed (`rigsim record --seed`).
   int refused = 0;
   std::string refusal;
+  std::vector<uint64_t> refused_seeds;
 };
 
 /// The same over all terms, for one term set.
@@ -87,6 +88,7 @@ struct TermSetStats {
   int not_converged = 0;
   int refused = 0;  ///< runs refused (left out of the statistics), first reason below
   std::string refusal;
+  std::vector<uint64_t> refused_seeds, not_converged_seeds;  ///< to re-run them alone
 };
 
 struct MonteCarloResult {
