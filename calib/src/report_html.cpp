@@ -10,6 +10,7 @@
 #include "rig/calib/html_text.h"
 #include "rig/calib/run_figures.h"
 #include "rig/calib/svg_figure.h"
+#include "rig/proto/atomic_file.h"
 
 namespace rig::calib {
 
@@ -458,20 +459,7 @@ std::string render_report_html(const ReportData& d) {
 
 fs::path write_report_html(const fs::path& dir, ReportData d) {
   const fs::path file = dir / "report.html";
-  const fs::path tmp = dir / "report.html.tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << render_report_html(d);
-    out.close();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(tmp.string() + ": cannot write (disk full or read-only?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) throw InputError(file.string() + ": cannot rename into place (" + ec.message() + ")");
+  write_file_atomic(file, render_report_html(d));
   return file;
 }
 

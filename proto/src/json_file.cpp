@@ -3,7 +3,7 @@
 #include <ctime>
 #include <fstream>
 
-#include "rig/base/input_error.h"
+#include "rig/proto/atomic_file.h"
 
 namespace rig {
 
@@ -19,18 +19,7 @@ std::string utc_now_iso() {
 }
 
 void write_json_atomic(const fs::path& file, const nlohmann::json& j) {
-  const fs::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream o(tmp);
-    o << j.dump(2) << "\n";
-    o.close();  // the write happens here: a full disk fails it
-    if (!o) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(tmp.string() + ": cannot write (disk full?)");
-    }
-  }
-  fs::rename(tmp, file);
+  write_file_atomic(file, j.dump(2) + "\n");
 }
 
 nlohmann::json read_json_file(const fs::path& file) {

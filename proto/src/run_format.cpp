@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "rig/proto/atomic_file.h"
 #include "rig/proto/candump.h"
 #include "rig/proto/csv.h"
 #include "rig/proto/imu_decoder.h"
@@ -726,16 +727,7 @@ void RunWriter::append_frame(uint64_t t_us, const proto::CanFrame& f) {
 void RunWriter::set_capture_tick_offset(uint64_t ticks) {
   info_.capture_tick_offset = ticks;
   info_.capture_tick_offset_known = true;
-  const fs::path tmp = dir_ / "run.json.tmp";
-  {
-    std::ofstream j(tmp);
-    j << run_json_text(info_, write_gravity_, write_earth_rate_);
-    if (!j.flush()) throw InputError(tmp.string() + ": cannot write");
-  }
-  std::error_code ec;
-  fs::rename(tmp, dir_ / "run.json", ec);
-  if (ec)
-    throw InputError((dir_ / "run.json").string() + ": cannot replace (" + ec.message() + ")");
+  write_file_atomic(dir_ / "run.json", run_json_text(info_, write_gravity_, write_earth_rate_));
 }
 
 void RunWriter::open_temperature() {
@@ -905,19 +897,7 @@ std::string calibration_json_text(const Calibration& c, const std::string& extra
 }
 
 void write_calibration(const fs::path& file, const Calibration& c, const std::string& extra) {
-  const json j = calibration_json(c, extra);
-  const fs::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out)
-      throw InputError(file.string() +
-                       ": cannot write (check the directory exists and is writable)");
-    out << j.dump(2) << "\n";
-    if (!out) throw InputError(file.string() + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) throw InputError(file.string() + ": cannot rename into place (" + ec.message() + ")");
+  write_file_atomic(file, calibration_json(c, extra).dump(2) + "\n");
 }
 
 }  // namespace rig

@@ -15,6 +15,20 @@ inline rig::Run emulate(const sim::Scenario& s, uint64_t seed) {
   return std::move(sink.run);
 }
 
+/// Turns fast enough for the lever arms and tGA to act: 200 Hz, 20-s
+/// windows, rotations at 10 deg/s and 10 deg/s^2, position moves at up to
+/// 20 deg/s per axis.
+inline void turn_fast(sim::Scenario& s) {
+  s.imu_rate_hz = 200;
+  s.timing.align_s = s.timing.dwell_s = 20;
+  s.timing.rate_radps = 10 * kDeg;
+  s.timing.accel_radps2 = 10 * kDeg;
+  for (auto& a : s.axes) {
+    a.max_rate_radps = 20 * kDeg;
+    a.max_accel_radps2 = 10 * kDeg;
+  }
+}
+
 /// The paper scenario at 50 Hz with 60-s alignment and dwell windows.
 inline sim::Scenario short_paper() {
   sim::Scenario s = sim::paper_scenario();

@@ -4,6 +4,7 @@
 // terms it cannot observe, and `rigcal solve --terms/--fix` exit codes.
 #include <gtest/gtest.h>
 
+#include "emulated_runs.h"
 #include "rig/calib/navigator.h"
 #include "rig/calib/report.h"
 #include "rig/calib/systematic_solver.h"
@@ -17,11 +18,7 @@ using namespace rig;
 namespace fs = std::filesystem;
 
 namespace {
-rig::Run emulate(const sim::Scenario& s, uint64_t seed) {
-  sim::MemoryRunSink sink(static_cast<size_t>(sim::expected_imu_samples(s)));
-  sim::simulate(s, seed, sink);
-  return std::move(sink.run);
-}
+using rig::test::emulate;
 // The navgrade-extended magnitudes on short paper windows, without noise.
 sim::Scenario noise_free_with(bool ka2, bool lever, bool tga) {
   sim::Scenario s = sim::paper_scenario();
@@ -172,14 +169,7 @@ TEST(CompensateSamples, LeverArmsTakeTheGyroCompensatedRate) {
   auto scenario = [](bool errors) {
     sim::Scenario s = noise_free_with(false, errors, false);
     if (!errors) s.errors = ImuErrors{};
-    s.imu_rate_hz = 200;
-    s.timing.align_s = s.timing.dwell_s = 20;
-    s.timing.rate_radps = 10 * kDeg;
-    s.timing.accel_radps2 = 10 * kDeg;
-    for (auto& a : s.axes) {
-      a.max_rate_radps = 20 * kDeg;
-      a.max_accel_radps2 = 10 * kDeg;
-    }
+    rig::test::turn_fast(s);
     return s;
   };
   const sim::Scenario with = scenario(true);

@@ -40,6 +40,14 @@ sim::Scenario noise_free_extended(bool gsens) {
   return s;
 }
 
+/// Every estimated term of `r` within 4.5 of its sigma of `truth`.
+void expect_within_sigma(const KalmanResult& r, const TermVec& truth, uint64_t seed) {
+  ASSERT_TRUE(r.converged) << "seed " << seed;
+  for (int i : r.estimated)
+    EXPECT_LT(std::abs(r.estimate_all.k[i] - truth[i]), 4.5 * r.sigma_all[i])
+        << "seed " << seed << " " << kTermNames[i];
+}
+
 /// Every estimated term of `r` against the truth of `s`: the core within
 /// the solver issue's noise-free figures, the others to 1e-3 of their value.
 void expect_noise_free_recovery(const KalmanResult& r, const sim::Scenario& s) {
@@ -403,13 +411,8 @@ TEST(Kalman, NoisyKa2RunErrorsWithinPredictedSigma) {
   const TermVec truth = s.true_errors().k;
   KalmanSolveOptions opt;
   opt.terms = TermSet::parse("core+Ka2");
-  for (uint64_t seed : {31u, 32u, 33u}) {
-    const KalmanResult r = solve_kalman(emulate(s, seed), opt);
-    ASSERT_TRUE(r.converged) << "seed " << seed;
-    for (int i : r.estimated)
-      EXPECT_LT(std::abs(r.estimate_all.k[i] - truth[i]), 4.5 * r.sigma_all[i])
-          << "seed " << seed << " " << kTermNames[i];
-  }
+  for (uint64_t seed : {31u, 32u, 33u})
+    expect_within_sigma(solve_kalman(emulate(s, seed), opt), truth, seed);
 }
 
 // GIVEN a noisy run with Ka2 and the prior of core+Ka2 (the first 24 terms)
@@ -489,14 +492,7 @@ TEST(Kalman, BothEstimatorsRecoverKa2AtOtherSitesRatesAndWindows) {
 /// act only while turning).
 sim::Scenario noise_free_lever_tga(bool gsens = false) {
   sim::Scenario s = noise_free_extended(gsens);
-  s.imu_rate_hz = 200;
-  s.timing.align_s = s.timing.dwell_s = 20;
-  s.timing.rate_radps = 10 * kDeg;
-  s.timing.accel_radps2 = 10 * kDeg;
-  for (auto& a : s.axes) {
-    a.max_rate_radps = 20 * kDeg;
-    a.max_accel_radps2 = 10 * kDeg;
-  }
+  rig::test::turn_fast(s);
   s.extended.segment<3>(Lyx) = Vec3(0.012, -0.008, 0.015);
   s.extended.segment<3>(Lzx) = Vec3(-0.010, 0.020, 0.009);
   s.extended[tGA] = 0.5e-3;
@@ -535,13 +531,8 @@ TEST(Kalman, NoisyNavgradeExtendedErrorsWithinPredictedSigma) {
   const TermVec truth = s.true_errors().k;
   KalmanSolveOptions opt;
   opt.terms = TermSet::parse("core+Ka2+lever+tGA");
-  for (uint64_t seed : {41u, 42u, 43u}) {
-    const KalmanResult r = solve_kalman(emulate(s, seed), opt);
-    ASSERT_TRUE(r.converged) << "seed " << seed;
-    for (int i : r.estimated)
-      EXPECT_LT(std::abs(r.estimate_all.k[i] - truth[i]), 4.5 * r.sigma_all[i])
-          << "seed " << seed << " " << kTermNames[i];
-  }
+  for (uint64_t seed : {41u, 42u, 43u})
+    expect_within_sigma(solve_kalman(emulate(s, seed), opt), truth, seed);
 }
 
 // GIVEN a recorded noise-free run with lever arms and tGA
