@@ -11,6 +11,7 @@
 #include "daemon_test_util.h"
 #include "hil_util.h"
 #include "rig/calib/figures.h"
+#include "rig/proto/plan.h"
 #include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
@@ -199,6 +200,60 @@ TEST(Hil, KalmanMethodWritesAKalmanCalibration) {
   std::tie(rc, out) = rig.rigctl({"result", "--json"});
   ASSERT_EQ(rc, 0) << out;
   EXPECT_EQ(json::parse(out).value("method", ""), "kalman");
+}
+
+// GIVEN a plan designed by `rigcal design --budget 10min --method kalman`
+//       for the paper IMU, in rigd's plan directory, and [calibration]
+//       method = "kalman"
+// WHEN rigd runs it by name against the emulated rig
+// THEN it runs as written (the plan's steps, its table time within the
+//      budget), and every one of the 21 terms is within 4.5 sigma of the
+//      emulator's truth
+TEST(Hil, ADesignedPlanRunsAsWrittenAndCalibratesWithinSigma) {
+  RigFixture rig("hil-designed");
+  const fs::path plans = rig.dir / "plans";
+  fs::create_directories(plans);
+  auto [rc, out] =
+      run({bin("rigcal"), "design", "--budget", "10min", "--method", "kalman", "--seed", "1",
+           "--iterations", "60", "-o", (plans / "designed.toml").string()},
+          rig.dir, 170s);
+  ASSERT_EQ(rc, 0) << out;
+  const Plan plan = read_plan_file(plans / "designed.toml");
+  rig.plan_extra = "dir = \"" + plans.string() + "\"\n";
+  rig.calibration_extra = "method = \"kalman\"\n";
+  rig.start_emulator();
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  std::tie(rc, out) = rig.rigctl({"start", "--plan", "designed"});
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rig.rigctl({"watch"}, 120s);
+  ASSERT_EQ(rc, 0) << out << rig.rigd->output();
+  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  for (int i = 0; i < 500 && !fs::exists(dir / "calibration.json"); ++i)
+    std::this_thread::sleep_for(20ms);
+  const rig::Run rec = read_run(dir);
+  EXPECT_EQ(rec.steps.size(), static_cast<size_t>(plan.step_count()));
+  // Each dwell as the plan wrote it, and the plan's table time (from its
+  // first alignment; the move there runs at rigd's [plan] move rate) within
+  // the budget plus rigd's end-of-turn latency, which at time scale 100 is
+  // ~1-2 s of sensor time a step (a 10-ms poll is 1 s; 628 s seen).
+  size_t k = 0;
+  for (const auto& pos : plan.positions)
+    for (const auto& rot : pos.rotations) {
+      if (k >= rec.steps.size() || !rot.dwell_s) continue;
+      EXPECT_NEAR(rec.steps[k].dwell_end_s - rec.steps[k].rotate_end_s, *rot.dwell_s, 0.1)
+          << "step " << k + 1;
+      ++k;
+    }
+  EXPECT_LE(rec.steps.back().dwell_end_s - rec.steps.front().align_start_s,
+            600.0 + 3.0 * static_cast<double>(rec.steps.size()));
+  const Calibration cal = read_calibration(dir / "calibration.json");
+  EXPECT_EQ(cal.method, "kalman");
+  std::string terms;
+  const double worst =
+      expect_terms_within_sigma(cal, read_calibration(rig.dir / "truth.json"), 4.5, &terms);
+  std::printf("HIL designed plan: %zu steps, worst |z| %.2f: %s\n", rec.steps.size(), worst,
+              terms.c_str());
 }
 
 // GIVEN a run in its 6th step
