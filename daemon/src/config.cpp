@@ -13,7 +13,6 @@
 #include "rig/base/host_port.h"
 #include "rig/base/input_error.h"
 #include "rig/base/toml_section.h"
-#include "rig/calib/kalman_solver.h"
 #include "rig/daemon/plan_store.h"
 #include "rig/daemon/tls.h"
 #include "rig/drivers/transport_spec.h"
