@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "kalman_covariance.h"
 #include "rig/calib/alignment.h"
 #include "rig/calib/navigator.h"
 #include "rig/calib/step_observation.h"
@@ -12,7 +13,6 @@
 namespace rig {
 
 namespace {
-using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Mat3xT = Eigen::Matrix<double, 3, kNumTerms>;
 
 /// Index of the step a time belongs to: the first whose dwell ends at or
@@ -110,7 +110,6 @@ template <int N>
 KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDensities& q,
                          const TermVec& prior_sigma_all, const KalmanPassOptions& opt) {
   using Mat6xK = Eigen::Matrix<double, 6, N>;
-  using MatK = Eigen::Matrix<double, N, N>;
   using VecK = Eigen::Matrix<double, N, 1>;
   const VecK prior_sigma = prior_sigma_all.template head<N>();
   if (run.steps.empty()) throw InputError("steps.csv: no steps; nothing to calibrate");
@@ -136,14 +135,9 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
   Navigator nav(cfg);
   nav.start(al.C_bn);
 
-  // Covariance in blocks: the nav part, nav-parameter and parameter part.
-  // The parameters are kept scaled by their prior sigma (unit prior).
-  Mat6 Pxx = Mat6::Zero();
-  Pxx.diagonal() << opt.level_sigma_rad, opt.level_sigma_rad, opt.heading_sigma_rad,
-      1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps, 1e-3 * opt.velocity_sigma_mps;
-  Pxx = Pxx.cwiseAbs2().eval();
-  Mat6xK Pxk = Mat6xK::Zero();
-  MatK Pkk = MatK::Identity();
+  // Covariance in blocks (kalman_covariance.h), parameters scaled by their
+  // prior sigma.
+  KalmanCovariance<N> P(opt);
   VecK xk = VecK::Zero();  // scaled dk estimate (stays 0 for terms left out)
   const auto S0 = prior_sigma.asDiagonal();
   const double R = opt.velocity_sigma_mps * opt.velocity_sigma_mps;
@@ -194,21 +188,14 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     const KalmanBlockModel m =
         kalman_block_model(C_start, C_end, w_b, f_b, w_ie_n, blk_dt, wdot_b, fdot_b);
     const Mat6xK B = m.B.template leftCols<N>() * S0;
-    const Mat6 U = m.A * Pxx + B * Pxk.transpose();
-    Pxk = (m.A * Pxk + B * Pkk).eval();
-    Pxx = U * m.A.transpose() + Pxk * B.transpose();
-    Pxx.topLeftCorner<3, 3>() += blk_dt * C_mid * q.q_gyro.asDiagonal() * C_mid.transpose();
-    Pxx.bottomRightCorner<3, 3>() += blk_dt * C_mid * q.q_accel.asDiagonal() * C_mid.transpose();
-    Pxx = (0.5 * (Pxx + Pxx.transpose())).eval();
+    P.propagate(m.A, B, C_mid, q, blk_dt);
     // Nav errors were reset to zero at the last update; what the current
     // dk estimate predicts since then:
     const Eigen::Matrix<double, 6, 1> x_nav = B * xk;
 
     // Zero-velocity update: z = v_computed = dv + noise.
     const Vec3 nu = nav.v_n() - x_nav.tail<3>();
-    Mat3 S = Pxx.bottomRightCorner<3, 3>();
-    S.diagonal().array() += R;
-    const Eigen::LLT<Mat3> llt(S);
+    const Eigen::LLT<Mat3> llt(P.innovation_covariance(R));
     const Mat3 S_inv = llt.solve(Mat3::Identity());
     const double nis = nu.dot(S_inv * nu);
     const size_t step_k = locate.at(s.t_s);
@@ -245,18 +232,12 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     out.steps[step_k].mean_nis += nis;
     out.steps[step_k].updates += 1;
     ++out.updates;
-    // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (40x3).
-    const Eigen::Matrix<double, 6, 3> Pxv = Pxx.rightCols<3>();
-    const Eigen::Matrix<double, N, 3> Pkv = Pxk.template bottomRows<3>().transpose();
-    const Eigen::Matrix<double, 6, 3> Kx = Pxv * S_inv;
-    const Eigen::Matrix<double, N, 3> Kk = Pkv * S_inv;
+    // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (Nx3).
+    Eigen::Matrix<double, 6, 3> Kx;
+    Eigen::Matrix<double, N, 3> Kk;
+    P.update(S_inv, Kx, Kk);
     const Eigen::Matrix<double, 6, 1> x_post = x_nav + Kx * nu;
     xk += Kk * nu;
-    Pxx -= Kx * Pxv.transpose();
-    Pxk -= Kx * Pkv.transpose();
-    Pkk -= Kk * Pkv.transpose();
-    Pxx = (0.5 * (Pxx + Pxx.transpose())).eval();
-    Pkk = (0.5 * (Pkk + Pkk.transpose())).eval();
     // Feedback of attitude and velocity.
     nav.correct(x_post.head<3>(), x_post.tail<3>());
     C_start = nav.C_bn();
@@ -267,9 +248,9 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
   for (KalmanStepNis& st : out.steps)
     if (st.updates > 0) st.mean_nis /= 3.0 * st.updates;
   out.mean_nis = out.updates ? nis_sum / (3.0 * out.updates) : 0.0;
-  Pkk = (0.5 * (Pkk + Pkk.transpose())).eval();
+  P.Pkk = (0.5 * (P.Pkk + P.Pkk.transpose())).eval();
   out.dk.template head<N>() = S0 * xk;
-  out.P.template topLeftCorner<N, N>() = S0 * Pkk * S0;
+  out.P.template topLeftCorner<N, N>() = S0 * P.Pkk * S0;
   return out;
 }
 }  // namespace

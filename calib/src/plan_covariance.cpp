@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 
+#include "kalman_covariance.h"
 #include "rig/calib/alignment.h"
 #include "rig/calib/kalman_solver.h"
 #include "rig/calib/least_squares.h"
@@ -294,53 +295,34 @@ TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities&
   for (int c = 0; c < N; ++c) prior[c] = prior_all[idx[c]];
   const KalmanPassOptions& ko = opt.kalman;
   const Vec3 w_ie_n = traj.rig().info.site.w_ie_n();
-  Mat6 Pxx = Mat6::Zero();
-  Pxx.diagonal() << ko.level_sigma_rad, ko.level_sigma_rad, ko.heading_sigma_rad,
-      1e-3 * ko.velocity_sigma_mps, 1e-3 * ko.velocity_sigma_mps, 1e-3 * ko.velocity_sigma_mps;
-  Pxx = Pxx.cwiseAbs2().eval();
-  Mat6xK Pxk = Mat6xK::Zero();
-  MatK Pkk = MatK::Identity();
+  KalmanCovariance<N> cov(ko);
   const auto S0 = prior.asDiagonal();
   const double R = ko.velocity_sigma_mps * ko.velocity_sigma_mps;
-  for_each_block(
-      traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
-      opt.kalman_motion_block_s, opt.kalman_static_block_s,
-      opt.terms.has(TermGroup::gsens)
-          ? std::min(opt.kalman_block_turn_rad, opt.kalman_block_turn_gsens_rad)
-          : opt.kalman_block_turn_rad,
-      [&](const BlockState& bs) {
-        const double d = bs.t1 - bs.t0;
-        const Mat3& C0 = bs.s0.C;
-        const Mat3& C1 = bs.s1.C;
-        const Mat3 C_mid = 0.5 * (C0 + C1);
-        const Vec3& w_b = bs.w_b;
-        const Vec3& f_b = bs.f_b;
-        const Vec3 wdot_b = (bs.s1.w - bs.s0.w) / d;
-        const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
-        const KalmanBlockModel m = kalman_block_model(C0, C1, w_b, f_b, w_ie_n, d, wdot_b, fdot_b);
-        Mat6xK B;
-        for (int c = 0; c < N; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
-        const Mat6 U = m.A * Pxx + B * Pxk.transpose();
-        Pxk = (m.A * Pxk + B * Pkk).eval();
-        Pxx = U * m.A.transpose() + Pxk * B.transpose();
-        Pxx.topLeftCorner<3, 3>() += d * C_mid * q.q_gyro.asDiagonal() * C_mid.transpose();
-        Pxx.bottomRightCorner<3, 3>() += d * C_mid * q.q_accel.asDiagonal() * C_mid.transpose();
-        Pxx = (0.5 * (Pxx + Pxx.transpose())).eval();
-        // Zero-velocity update.
-        Mat3 S = Pxx.bottomRightCorner<3, 3>();
-        S.diagonal().array() += R;
-        const Mat3 S_inv = S.inverse();
-        const Eigen::Matrix<double, 6, 3> Pxv = Pxx.rightCols<3>();
-        const Eigen::Matrix<double, N, 3> Pkv = Pxk.template bottomRows<3>().transpose();
-        const Eigen::Matrix<double, 6, 3> Kx = Pxv * S_inv;
-        const Eigen::Matrix<double, N, 3> Kk = Pkv * S_inv;
-        Pxx -= Kx * Pxv.transpose();
-        Pxk -= Kx * Pkv.transpose();
-        Pkk -= Kk * Pkv.transpose();
-        Pxx = (0.5 * (Pxx + Pxx.transpose())).eval();
-        Pkk = (0.5 * (Pkk + Pkk.transpose())).eval();
-      });
-  const MatK Pk = S0 * Pkk * S0;
+  for_each_block(traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
+                 opt.kalman_motion_block_s, opt.kalman_static_block_s,
+                 opt.terms.has(TermGroup::gsens)
+                     ? std::min(opt.kalman_block_turn_rad, opt.kalman_block_turn_gsens_rad)
+                     : opt.kalman_block_turn_rad,
+                 [&](const BlockState& bs) {
+                   const double d = bs.t1 - bs.t0;
+                   const Mat3& C0 = bs.s0.C;
+                   const Mat3& C1 = bs.s1.C;
+                   const Mat3 C_mid = 0.5 * (C0 + C1);
+                   const Vec3& w_b = bs.w_b;
+                   const Vec3& f_b = bs.f_b;
+                   const Vec3 wdot_b = (bs.s1.w - bs.s0.w) / d;
+                   const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
+                   const KalmanBlockModel m =
+                       kalman_block_model(C0, C1, w_b, f_b, w_ie_n, d, wdot_b, fdot_b);
+                   Mat6xK B;
+                   for (int c = 0; c < N; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
+                   cov.propagate(m.A, B, C_mid, q, d);
+                   // Zero-velocity update.
+                   Eigen::Matrix<double, 6, 3> Kx;
+                   Eigen::Matrix<double, N, 3> Kk;
+                   cov.update(cov.innovation_covariance(R).inverse(), Kx, Kk);
+                 });
+  const MatK Pk = S0 * cov.Pkk * S0;
   TermMat P = TermMat::Zero();
   for (int a = 0; a < N; ++a)
     for (int b = 0; b < N; ++b) P(idx[a], idx[b]) = Pk(a, b);
