@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
-#include "kalman_covariance.h"
 #include "rig/calib/alignment.h"
+#include "rig/calib/kalman_covariance.h"
 #include "rig/calib/navigator.h"
 #include "rig/calib/step_observation.h"
 
@@ -135,7 +137,7 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
   Navigator nav(cfg);
   nav.start(al.C_bn);
 
-  // Covariance in blocks (kalman_covariance.h), parameters scaled by their
+  // Covariance in blocks (rig/calib/kalman_covariance.h), parameters scaled by their
   // prior sigma.
   KalmanCovariance<N> P(opt);
   VecK xk = VecK::Zero();  // scaled dk estimate (stays 0 for terms left out)
@@ -155,6 +157,25 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
   std::vector<double> window_nu2(window_nis.size(), 0.0);  // |innovation|^2 (m/s)^2
   double window_nu2_sum = 0;
 
+  // The table rests in each step's alignment and dwell windows: blocks
+  // there last static_block_s (f and w constant, so the block model is as
+  // exact as in 0.1-s blocks, at a tenth of the covariance work) and end at
+  // the window's edge. `rest_end` is the end of the window holding the
+  // current block's first sample, or -inf in motion.
+  std::vector<std::pair<double, double>> rest;
+  for (const StepWindow& w : run.steps) {
+    rest.emplace_back(w.align_start_s, w.rotate_start_s);
+    rest.emplace_back(w.rotate_end_s, w.dwell_end_s);
+  }
+  size_t rest_k = 0;
+  // The end of the rest window holding (t0, t1], or -inf.
+  auto rest_window_end = [&](double t0, double t1) {
+    while (rest_k < rest.size() && rest[rest_k].second < t1) ++rest_k;
+    return rest_k < rest.size() && rest[rest_k].first <= t0 ? rest[rest_k].second : -INFINITY;
+  };
+  double rest_end = -INFINITY;
+  bool block_open = false;
+
   Vec3 blk_th = Vec3::Zero(), blk_dv = Vec3::Zero();
   double blk_dt = 0;
   Mat3 C_start = nav.C_bn();
@@ -166,6 +187,10 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     const double dt = s.t_s - prev_t(i);
     const Vec3 th = comp.dtheta(s.dtheta_b, dt), dv = comp.dv(s.dv_b, dt);
     nav.update(th, dv, dt);
+    if (!block_open) {
+      rest_end = rest_window_end(prev_t(i), s.t_s);
+      block_open = true;
+    }
     if (!have_w_last && dt > 0) {
       w_last_prev = th / dt;
       have_w_last = true;
@@ -173,9 +198,13 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     blk_th += th;
     blk_dv += dv;
     blk_dt += dt;
-    if (blk_dt < opt.block_s - 0.5 * dt && i + 1 < all.end &&
-        blk_th.squaredNorm() < opt.max_block_turn_rad * opt.max_block_turn_rad)
+    const bool at_rest = std::isfinite(rest_end);
+    const double block_s = at_rest ? opt.static_block_s : opt.block_s;
+    if (blk_dt < block_s - 0.5 * dt && i + 1 < all.end &&
+        blk_th.squaredNorm() < opt.max_block_turn_rad * opt.max_block_turn_rad &&
+        (!at_rest || run.imu[i + 1].t_s <= rest_end))
       continue;
+    block_open = false;
 
     // Propagate over the block.
     const Mat3 C_end = nav.C_bn();
@@ -235,7 +264,7 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
     // Gains: K_x = P_x,v S^-1 (6x3), K_k = P_k,v S^-1 (Nx3).
     Eigen::Matrix<double, 6, 3> Kx;
     Eigen::Matrix<double, N, 3> Kk;
-    P.update(S_inv, Kx, Kk);
+    P.update(S_inv, R, Kx, Kk);
     const Eigen::Matrix<double, 6, 1> x_post = x_nav + Kx * nu;
     xk += Kk * nu;
     // Feedback of attitude and velocity.
@@ -258,7 +287,8 @@ KalmanPass kalman_pass_n(const Run& run, const Compensator& comp, const NoiseDen
 KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensities& q,
                        const TermVec& prior_sigma, const KalmanPassOptions& opt) {
   // The fewest parameter states that hold every term with a prior: the
-  // core (21), core+Ka2 (24, the first 24 terms), or all 40. The terms left
+  // core (21), core+Ka2 (24, the first 24 terms), core+Ka2+lever+tGA (the
+  // first 31), or all 40. The terms left
   // out of a smaller state have zero prior and zero columns of B in the
   // larger one, so they never couple: only the cost differs (the 24-state
   // pass is ~2.5x cheaper per block than the 40).
@@ -267,6 +297,7 @@ KalmanPass kalman_pass(const Run& run, const Compensator& comp, const NoiseDensi
   };
   if (none_beyond(kNumParams)) return kalman_pass_n<kNumParams>(run, comp, q, prior_sigma, opt);
   if (none_beyond(Ka2z + 1)) return kalman_pass_n<Ka2z + 1>(run, comp, q, prior_sigma, opt);
+  if (none_beyond(tGA + 1)) return kalman_pass_n<tGA + 1>(run, comp, q, prior_sigma, opt);
   return kalman_pass_n<kNumTerms>(run, comp, q, prior_sigma, opt);
 }
 

@@ -8,8 +8,8 @@
 #include <array>
 #include <cmath>
 
-#include "kalman_covariance.h"
 #include "rig/calib/alignment.h"
+#include "rig/calib/kalman_covariance.h"
 #include "rig/calib/kalman_solver.h"
 #include "rig/calib/least_squares.h"
 #include "rig/calib/step_observation.h"
@@ -283,49 +283,66 @@ void fill_from(PlanCovariance& pc, const std::vector<int>& estimated, int rank, 
 }
 
 /// The filter's covariance with N parameter states, the terms `idx`
-/// (TermVec indices, N of them: the set's own, so a set is propagated at
-/// its size), returned over all terms (zero outside idx).
+/// (TermVec indices, at most N of them: the states beyond idx.size() have
+/// zero columns of B, so they never couple), returned over all terms (zero
+/// outside idx).
 template <int N>
 TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities& q,
                             const TermVec& prior_all, const std::vector<int>& idx,
                             const PlanCovarianceOptions& opt) {
   using Mat6xK = Eigen::Matrix<double, 6, N>;
   using MatK = Eigen::Matrix<double, N, N>;
-  Eigen::Matrix<double, N, 1> prior;
-  for (int c = 0; c < N; ++c) prior[c] = prior_all[idx[c]];
+  const int n = static_cast<int>(idx.size());
+  Eigen::Matrix<double, N, 1> prior = Eigen::Matrix<double, N, 1>::Ones();
+  for (int c = 0; c < n; ++c) prior[c] = prior_all[idx[c]];
   const KalmanPassOptions& ko = opt.kalman;
   const Vec3 w_ie_n = traj.rig().info.site.w_ie_n();
   KalmanCovariance<N> cov(ko);
   const auto S0 = prior.asDiagonal();
   const double R = ko.velocity_sigma_mps * ko.velocity_sigma_mps;
-  for_each_block(traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
-                 opt.kalman_motion_block_s, opt.kalman_static_block_s,
-                 opt.terms.has(TermGroup::gsens)
-                     ? std::min(opt.kalman_block_turn_rad, opt.kalman_block_turn_gsens_rad)
-                     : opt.kalman_block_turn_rad,
-                 [&](const BlockState& bs) {
-                   const double d = bs.t1 - bs.t0;
-                   const Mat3& C0 = bs.s0.C;
-                   const Mat3& C1 = bs.s1.C;
-                   const Mat3 C_mid = 0.5 * (C0 + C1);
-                   const Vec3& w_b = bs.w_b;
-                   const Vec3& f_b = bs.f_b;
-                   const Vec3 wdot_b = (bs.s1.w - bs.s0.w) / d;
-                   const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
-                   const KalmanBlockModel m =
-                       kalman_block_model(C0, C1, w_b, f_b, w_ie_n, d, wdot_b, fdot_b);
-                   Mat6xK B;
-                   for (int c = 0; c < N; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
-                   cov.propagate(m.A, B, C_mid, q, d);
-                   // Zero-velocity update.
-                   Eigen::Matrix<double, 6, 3> Kx;
-                   Eigen::Matrix<double, N, 3> Kk;
-                   cov.update(cov.innovation_covariance(R).inverse(), Kx, Kk);
-                 });
+  // A block turning faster than this is in motion (the Earth rate is 7e-5).
+  constexpr double kMovingRate = 1e-3;  // rad/s
+  // ... and at a constant rate when its rate changes slower than this (the
+  // Earth rate's turn in the body frame is ~3e-5 rad/s^2 at 20 deg/s).
+  constexpr double kCruiseAccel = 1e-3;  // rad/s^2
+  double turn_since_update = 0;
+  for_each_block(
+      traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
+      opt.kalman_motion_block_s, opt.kalman_static_block_s,
+      opt.terms.has(TermGroup::gsens)
+          ? std::min(opt.kalman_block_turn_rad, opt.kalman_block_turn_gsens_rad)
+          : opt.kalman_block_turn_rad,
+      [&](const BlockState& bs) {
+        const double d = bs.t1 - bs.t0;
+        const Mat3& C0 = bs.s0.C;
+        const Mat3& C1 = bs.s1.C;
+        const Mat3 C_mid = 0.5 * (C0 + C1);
+        const Vec3& w_b = bs.w_b;
+        const Vec3& f_b = bs.f_b;
+        const Vec3 wdot_b = (bs.s1.w - bs.s0.w) / d;
+        const Vec3 fdot_b = -(w_b - C_mid.transpose() * w_ie_n).cross(f_b);
+        const KalmanBlockModel m = kalman_block_model(C0, C1, w_b, f_b, w_ie_n, d, wdot_b, fdot_b);
+        Mat6xK B = Mat6xK::Zero();
+        for (int c = 0; c < n; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
+        cov.propagate(m.A, B, C_mid, q, d);
+        // Zero-velocity update: at rest and while the rate
+        // changes (the lever arms' tangential pulses) every
+        // block; at a constant rate once the table has turned
+        // kalman_update_turn_rad (the N x N work is all in the
+        // update).
+        const double rate = w_b.norm();
+        const bool cruise = rate > kMovingRate && (bs.s1.w - bs.s0.w).norm() < kCruiseAccel * d;
+        turn_since_update += rate * d;
+        if (cruise && turn_since_update < opt.kalman_update_turn_rad) return;
+        turn_since_update = 0;
+        Eigen::Matrix<double, 6, 3> Kx;
+        Eigen::Matrix<double, N, 3> Kk;
+        cov.update(cov.innovation_covariance(R).inverse(), R, Kx, Kk);
+      });
   const MatK Pk = S0 * cov.Pkk * S0;
   TermMat P = TermMat::Zero();
-  for (int a = 0; a < N; ++a)
-    for (int b = 0; b < N; ++b) P(idx[a], idx[b]) = Pk(a, b);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) P(idx[a], idx[b]) = Pk(a, b);
   return P;
 }
 
@@ -376,35 +393,22 @@ PlanCovariance predict_systematic(const NominalTrajectory& traj, const NoiseDens
 
 PlanCovariance predict_kalman(const NominalTrajectory& traj, const NoiseDensities& q,
                               const PlanCovarianceOptions& opt) {
-  if (opt.terms.has(TermGroup::lever) || opt.terms.has(TermGroup::tGA))
-    throw InputError("term set " + opt.terms.str() +
-                     ": the predicted covariance of the Kalman estimator covers core, Ka2 and "
-                     "gsens, not lever or tGA yet (rigcal solve --method kalman estimates "
-                     "them from a run); drop them");
   PlanCovariance pc;
   pc.method = PlanMethod::kalman;
   pc.terms = opt.terms;
   pc.duration_s = traj.end_s();
   const TermVec prior = kalman_default_prior_sigma(opt.terms);
-  // The sets the filter supports (core, Ka2, gsens): 21, 24, 30, 33 states.
+  // The set propagated with the fewest states of these that hold it (the
+  // states beyond the set left uncoupled): core 21, core+Ka2 24, 30 (e.g.
+  // core+gsens), 31 (core+Ka2+lever+tGA), 33 (core+Ka2+gsens), 40.
   const std::vector<int> idx = opt.terms.indices();
-  TermMat P;
-  switch (idx.size()) {
-    case kNumParams:
-      P = kalman_covariance_n<kNumParams>(traj, q, prior, idx, opt);
-      break;
-    case kNumParams + 3:
-      P = kalman_covariance_n<kNumParams + 3>(traj, q, prior, idx, opt);
-      break;
-    case kNumParams + 9:
-      P = kalman_covariance_n<kNumParams + 9>(traj, q, prior, idx, opt);
-      break;
-    case kNumParams + 12:
-      P = kalman_covariance_n<kNumParams + 12>(traj, q, prior, idx, opt);
-      break;
-    default:
-      throw InputError("term set " + opt.terms.str() + ": no predicted Kalman covariance for it");
-  }
+  const size_t n = idx.size();
+  const TermMat P = n <= 21   ? kalman_covariance_n<21>(traj, q, prior, idx, opt)
+                    : n <= 24 ? kalman_covariance_n<24>(traj, q, prior, idx, opt)
+                    : n <= 30 ? kalman_covariance_n<30>(traj, q, prior, idx, opt)
+                    : n <= 31 ? kalman_covariance_n<31>(traj, q, prior, idx, opt)
+                    : n <= 33 ? kalman_covariance_n<33>(traj, q, prior, idx, opt)
+                              : kalman_covariance_n<kNumTerms>(traj, q, prior, idx, opt);
   const Observability o = observability_of(P, prior);
   const std::vector<int> estimated = opt.terms.indices();
   const int m = static_cast<int>(estimated.size());

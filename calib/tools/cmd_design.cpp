@@ -128,12 +128,11 @@ int cmd_design(const DesignArgs& a) {
   opt.budget_s = budget_s;
   opt.method = parse_plan_method(a.method);
   opt.terms = TermSet::parse(a.terms, "--terms");
-  if (opt.terms.has(TermGroup::lever) || opt.terms.has(TermGroup::tGA))
-    throw InputError(
-        "--terms " + opt.terms.str() +
-        ": the slope method does not observe lever or tGA (they act only while the "
-        "table turns), and the designer's prediction for the Kalman estimator covers core, "
-        "Ka2 and gsens, not them yet; drop them");
+  if (opt.method == PlanMethod::systematic &&
+      (opt.terms.has(TermGroup::lever) || opt.terms.has(TermGroup::tGA)))
+    throw InputError("--terms " + opt.terms.str() +
+                     ": the slope method does not observe lever or tGA (they act only while "
+                     "the table turns); drop them or use --method kalman");
   opt.objective = parse_design_objective(a.objective);
   opt.q = studies::scenario_noise_densities(s);
   opt.seed = a.seed;

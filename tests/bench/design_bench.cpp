@@ -21,7 +21,7 @@ void BM_PredictPaperPlan(benchmark::State& state) {
   const rig::NominalRig rig = rig::studies::scenario_nominal_rig(s);
   const rig::NoiseDensities q = rig::studies::scenario_noise_densities(s);
   rig::PlanCovarianceOptions opt;
-  static const char* const kSets[] = {"core", "core+Ka2", "core+gsens"};
+  static const char* const kSets[] = {"core", "core+Ka2", "core+gsens", "core+Ka2+lever+tGA"};
   opt.terms = rig::TermSet::parse(kSets[state.range(1)]);
   const auto method = state.range(0) ? rig::PlanMethod::kalman : rig::PlanMethod::systematic;
   for (auto _ : state) {
@@ -30,7 +30,8 @@ void BM_PredictPaperPlan(benchmark::State& state) {
     benchmark::DoNotOptimize(rig::predict_plan_covariance(method, traj, q, opt).sigma[0]);
   }
 }
-// Args: method (0 systematic, 1 kalman), term set (0 core, 1 core+Ka2, 2 core+gsens).
+// Args: method (0 systematic, 1 kalman), term set (0 core, 1 core+Ka2, 2 core+gsens,
+// 3 core+Ka2+lever+tGA: the Kalman method only).
 BENCHMARK(BM_PredictPaperPlan)
     ->Args({0, 0})
     ->Args({0, 1})
@@ -38,6 +39,7 @@ BENCHMARK(BM_PredictPaperPlan)
     ->Args({1, 0})
     ->Args({1, 1})
     ->Args({1, 2})
+    ->Args({1, 3})
     ->Unit(benchmark::kMillisecond);
 
 void BM_Design30min(benchmark::State& state) {

@@ -1,7 +1,8 @@
 // Kalman estimator speed and memory on the 1.5 M-sample paper run (200 Hz,
 // 300-s windows, 16 steps): all feedback passes from zero and from the
-// separated estimate (what rigcal montecarlo does), for the core and for
-// core+Ka2, one pass, and the Cramer-Rao bound. Target (issue 14): all passes under 3 s and 400 MB.
+// separated estimate (what rigcal montecarlo does), for the core,
+// core+Ka2, core+Ka2+lever+tGA and all 40 terms; one pass, and the
+// Cramer-Rao bound. Target (issue 14): all passes under 3 s and 400 MB.
 // The counters report the passes and the peak RSS of the process (the run itself is 56 bytes a
 // sample, 84 MB; the filter keeps no per-sample state).
 #include <benchmark/benchmark.h>
@@ -31,14 +32,16 @@ double peak_rss_mb() {
 }
 
 /// Arg 0: from zero; 1: from the separated estimate. Arg 1: the term set,
-/// 0 = core (the 27-state filter), 1 = core+Ka2 (46 states, the samples
-/// compensated as a stream into a copy of the run each pass).
+/// 0 = core (the 27-state filter), 1 = core+Ka2 (30 states), 2 =
+/// core+Ka2+lever+tGA (37), 3 = all (46); beyond the core the samples are
+/// compensated as a stream into a copy of the run each pass.
 void BM_KalmanSolvePaperRun(benchmark::State& state) {
   const rig::Run& run = paper_run();
   rig::KalmanSolveOptions opt;
   opt.threads = 1;
   if (state.range(0) == 1) opt.initial = rig::solve_separated(run).estimate;
-  opt.terms = state.range(1) == 1 ? rig::TermSet::parse("core+Ka2") : rig::TermSet::core();
+  static const char* const kSets[] = {"core", "core+Ka2", "core+Ka2+lever+tGA", "all"};
+  opt.terms = rig::TermSet::parse(kSets[state.range(1)]);
   state.SetLabel(opt.terms.str());
   int passes = 0;
   bool converged = false;
@@ -56,8 +59,8 @@ void BM_KalmanSolvePaperRun(benchmark::State& state) {
 // Run one case per process (--benchmark_filter) for its own peak RSS: the
 // counter is the process's high-water mark, the run's 84 MB included.
 BENCHMARK(BM_KalmanSolvePaperRun)
-    ->ArgsProduct({{0, 1}, {0, 1}})
-    ->ArgNames({"start", "ka2"})
+    ->ArgsProduct({{0, 1}, {0, 1, 2, 3}})
+    ->ArgNames({"start", "terms"})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2)
     ->MeasureProcessCPUTime()

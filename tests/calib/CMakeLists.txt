@@ -13,7 +13,8 @@ rig_add_gtest(calib_tests
   design_files_test.cpp
   allan_test.cpp
   report_html_test.cpp
-  extended_terms_test.cpp)
+  extended_terms_test.cpp
+  kalman_covariance_test.cpp)
 target_link_libraries(calib_tests PRIVATE rig_calib rig_sim)
 # The Kalman estimator and the Cramer-Rao bound (own executable: one Eigen-heavy file).
 # Label slow: whole-run filters, minutes each under the sanitizers (the

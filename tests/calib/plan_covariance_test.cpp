@@ -147,8 +147,9 @@ TEST(PlanCovariance, KalmanEqualsTheAllSamplesCramerRaoBound) {
 
 // GIVEN a plan that turns only the outer axis at one position
 // WHEN its covariance is predicted by either method
-// THEN it is reported unobservable, naming terms, and a slope-method set
-//      with lever arms is refused
+// THEN it is reported unobservable, naming terms, a slope-method set with
+//      lever arms is refused, and the Kalman prediction with them is
+//      unobservable too
 TEST(PlanCovariance, UnobservablePlansAndSetsAreReported) {
   const sim::Scenario s = sim::paper_scenario();
   Plan p;
@@ -170,10 +171,14 @@ TEST(PlanCovariance, UnobservablePlansAndSetsAreReported) {
   PlanCovarianceOptions lever;
   lever.terms = TermSet::parse("core+lever");
   EXPECT_THROW(predict_systematic(traj, paper_noise(), lever), InputError);
-  EXPECT_THROW(predict_kalman(traj, paper_noise(), lever), InputError);
+  const PlanCovariance k = predict_kalman(traj, paper_noise(), lever);
+  EXPECT_FALSE(k.observable());
+  EXPECT_FALSE(k.unobservable.empty());
 }
 
-// GIVEN the compressed paper plan and the term sets core+Ka2, core+gsens
+// GIVEN the compressed paper plan and the term sets core+Ka2, core+gsens,
+//       core+Ka2+lever+tGA (lever and tGA from the turns' rates and
+//       angular accelerations)
 // WHEN the Kalman covariance is predicted (the set's own state size) and
 //      the 46-state filter runs over all samples of the nominal run
 // THEN every sigma of the bound (prior information removed from both)
@@ -184,7 +189,7 @@ TEST(PlanCovariance, KalmanOverTermSetsEqualsTheAllSamplesFilter) {
   const NominalRig rig = nominal_rig_of(s, 50);
   const rig::Run run = nominal_run(s.plan, s.timing, rig);
   const NominalTrajectory traj(s.plan, s.timing, rig);
-  for (const char* set : {"core+Ka2", "core+gsens"}) {
+  for (const char* set : {"core+Ka2", "core+gsens", "core+Ka2+lever+tGA"}) {
     PlanCovarianceOptions opt;
     opt.terms = TermSet::parse(set);
     const PlanCovariance fast = predict_kalman(traj, q, opt);

@@ -135,7 +135,7 @@ TEST(DesignCli, BadInputIsOneLineAndExit2) {
       {"--budget 20min --table " + (dir / "wrap.toml").string(),
        "cable_wrap_deg = 60 is 30 deg short"},
       {"--budget 20min --table " + (dir / "one.toml").string(), "only outer may move"},
-      {"--budget 20min --method kalman --terms core+lever", "lever"},
+      {"--budget 20min --terms core+lever", "use --method kalman"},
       {"--budget 20min --terms core+tGA", "tGA"},
       {"--budget 20min --objective best", "unknown objective 'best'"},
   };

@@ -56,6 +56,9 @@ using TermMat = Eigen::Matrix<double, kNumTerms, kNumTerms>;
 
 struct KalmanPassOptions {
   double block_s = 0.1;  ///< period of the covariance propagation and of the observation (s)
+  /// ... in the steps' alignment and dwell windows, where the table rests
+  /// (s); a block there ends at the window's edge.
+  double static_block_s = 1.0;
   /// A block also ends when the IMU has turned this far in it (rad): the
   /// block model is checked to 1e-3 for turns up to 2 deg (test).
   double max_block_turn_rad = 2.0 * kDeg;

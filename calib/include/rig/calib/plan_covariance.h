@@ -42,6 +42,10 @@ struct PlanCovarianceOptions {
   /// 5 deg/s, 0.5-deg ones 0.6 %).
   double kalman_block_turn_gsens_rad = 0.5 * kDeg;
   double kalman_motion_block_s = 2.0;
+  /// At a constant rate the zero-velocity update comes once the table has
+  /// turned this far (rad) since the last one (the blocks between only
+  /// propagate); at rest and while the rate changes every block is updated.
+  double kalman_update_turn_rad = 2.0 * kDeg;
   double kalman_static_block_s = 10.0;
   KalmanPassOptions kalman;  ///< velocity sigma and the initial attitude prior
 };
@@ -73,8 +77,8 @@ PlanCovariance predict_systematic(const NominalTrajectory& traj, const NoiseDens
                                   const PlanCovarianceOptions& opt = {});
 
 /// The Kalman estimator's predicted covariance (Cramer-Rao bound of the
-/// linearised model). Throws InputError for a set with lever or tGA (not
-/// predicted yet: the sets of 21, 24, 30 and 33 states).
+/// linearised model), for any term set (lever and tGA from the nominal
+/// rates and angular accelerations of the turns).
 PlanCovariance predict_kalman(const NominalTrajectory& traj, const NoiseDensities& q,
                               const PlanCovarianceOptions& opt = {});
 
