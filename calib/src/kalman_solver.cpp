@@ -23,15 +23,6 @@ constexpr double kMinAccelDensity = 1e-3 * kMicroG * 1e-3 * kMicroG;         // 
 /// is only the next pass's starting point; that pass uses the true ones.
 constexpr double kFirstPassMinGyroDensity = 1e-3 * kDegPerHour * 1e-3 * kDegPerHour;
 constexpr double kFirstPassMinAccelDensity = 1.0 * kMicroG * 1.0 * kMicroG;
-/// ... and its densities are 10x the data's (sigma 3.2x). With every term
-/// in the state (40, g-sensitivity's prior 1000 deg/h/g) a navigation-grade
-/// run shrinks the prior by a variance ratio near 1e11, and at the data's
-/// own densities the first estimate of some runs went thousands of sigma
-/// off (seeds 8 and 48 of navgrade-extended: then a false null space, or
-/// feedback that took 8 passes). The wider first pass lands within ~30
-/// sigma on those runs; passes 2 on use the data's densities, so only the
-/// starting point of pass 2 changes.
-constexpr double kFirstPassNoiseFactor = 10.0;
 }  // namespace
 
 Observability observability_of(const TermMat& P, const TermVec& prior_sigma) {
@@ -121,8 +112,8 @@ KalmanResult solve_kalman(const Run& run, const KalmanSolveOptions& opt) {
     const KalmanPassOptions& po = opt.pass;
     NoiseDensities q = res.q;
     if (it == 1) {
-      q.q_gyro = (kFirstPassNoiseFactor * q.q_gyro).cwiseMax(kFirstPassMinGyroDensity);
-      q.q_accel = (kFirstPassNoiseFactor * q.q_accel).cwiseMax(kFirstPassMinAccelDensity);
+      q.q_gyro = q.q_gyro.cwiseMax(kFirstPassMinGyroDensity);
+      q.q_accel = q.q_accel.cwiseMax(kFirstPassMinAccelDensity);
     }
     Compensator comp(est.core());
     if (stream) {

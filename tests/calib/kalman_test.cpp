@@ -535,6 +535,28 @@ TEST(Kalman, NoisyNavgradeExtendedErrorsWithinPredictedSigma) {
     expect_within_sigma(solve_kalman(emulate(s, seed), opt), truth, seed);
 }
 
+// GIVEN navgrade-extended as it is (300-s windows), seeds 8 and 48: the two
+//       runs of the 100-run Monte-Carlo on which all 40 terms failed from
+//       zero (48 refused with a false null space after pass 2, 8 not
+//       converged in 8 passes) while the first pass ran at the data's own
+//       noise densities
+// WHEN the Kalman method estimates every term from zero
+// THEN it converges within 5 passes, rank 40, every term within 4.5 sigma
+TEST(Kalman, AllFortyTermsConvergeFromZeroOnTheRunsThatOnceFailed) {
+  const sim::Scenario s =
+      sim::read_scenario_file(RIG_SOURCE_DIR "/sim/scenarios/navgrade-extended.toml");
+  const TermVec truth = s.true_errors().k;
+  KalmanSolveOptions opt;
+  opt.terms = TermSet::all();
+  for (uint64_t seed : {8u, 48u}) {
+    const KalmanResult r = solve_kalman(emulate(s, seed), opt);
+    EXPECT_TRUE(r.converged) << "seed " << seed;
+    EXPECT_LE(r.iterations, 5) << "seed " << seed;
+    EXPECT_EQ(r.observability.rank, kNumTerms) << "seed " << seed;
+    expect_within_sigma(r, truth, seed);
+  }
+}
+
 // GIVEN a recorded noise-free run with lever arms and tGA
 // THEN `rigcal solve --method kalman --terms core+Ka2+lever+tGA` writes
 //      calibration.json with the set, its terms and their covariance, and
