@@ -202,7 +202,8 @@ Command add_design_command(CLI::App& app) {
       "design", "search a calibration plan for a time budget and write it (predicted sigma)");
   c->add_option("--budget", a->budget, "table time: 1200s, 20min or 1.5h");
   c->add_option("--scenario", a->scenario, "paper or a scenario file: rig, site and IMU noise");
-  c->add_option("--terms", a->terms, "term set: core, core+Ka2, core+gsens, ...");
+  c->add_option("--terms", a->terms,
+                "term set: core, core+Ka2, core+gsens, ... (lever and tGA with --method kalman)");
   c->add_option("--method", a->method, "estimator: systematic (slope method) or kalman");
   c->add_option("--objective", a->objective,
                 "worst (largest sigma/target) or d-optimal (log det of the normalised covariance)");

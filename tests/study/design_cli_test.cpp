@@ -113,6 +113,25 @@ TEST(DesignCli, KeepsTheTablesLimits) {
     }
 }
 
+TEST(DesignCli, DesignsForLeverArmsAndTgaWithTheKalmanMethod) {
+  // GIVEN navgrade-extended and the set core+Ka2+lever+tGA WHEN a short
+  //       20-min Kalman design runs
+  // THEN exit 0, a plan file that loads, and the predicted sigma table
+  //      lists the lever arms and tGA
+  const auto dir = fresh_dir("design_lever");
+  ASSERT_EQ(rigcal("design --budget 20min --method kalman --terms core+Ka2+lever+tGA "
+                   "--iterations 3 --scenario " RIG_SOURCE_DIR
+                   "/sim/scenarios/navgrade-extended.toml -o " +
+                       (dir / "p.toml").string(),
+                   dir / "log.txt"),
+            0)
+      << slurp(dir / "log.txt");
+  EXPECT_FALSE(read_plan_file(dir / "p.toml").positions.empty());
+  const std::string log = slurp(dir / "log.txt");
+  for (const char* term : {"\nLyx ", "\nLzz ", "\ntGA ", "\nKa2z "})
+    EXPECT_NE(log.find(term), std::string::npos) << term << "\n" << log;
+}
+
 TEST(DesignCli, BadInputIsOneLineAndExit2) {
   // GIVEN bad inputs WHEN rigcal design runs THEN exit 2, a message naming
   //       what is wrong and by how much, and no plan file
