@@ -325,11 +325,10 @@ TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities&
         Mat6xK B = Mat6xK::Zero();
         for (int c = 0; c < n; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
         cov.propagate(m.A, B, C_mid, q, d);
-        // Zero-velocity update: at rest and while the rate
-        // changes (the lever arms' tangential pulses) every
-        // block; at a constant rate once the table has turned
-        // kalman_update_turn_rad (the N x N work is all in the
-        // update).
+        // Zero-velocity update: at rest and while the rate changes (the
+        // lever arms' tangential pulses) every block; at a constant rate
+        // once the table has turned kalman_update_turn_rad (the N x N work
+        // is all in the update).
         const double rate = w_b.norm();
         const bool cruise = rate > kMovingRate && (bs.s1.w - bs.s0.w).norm() < kCruiseAccel * d;
         turn_since_update += rate * d;
