@@ -305,6 +305,7 @@ TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities&
   // ... and at a constant rate when its rate changes slower than this (the
   // Earth rate's turn in the body frame is ~3e-5 rad/s^2 at 20 deg/s).
   constexpr double kCruiseAccel = 1e-3;  // rad/s^2
+  const bool lever = opt.terms.has(TermGroup::lever);
   double turn_since_update = 0;
   for_each_block(
       traj, traj.steps().front().align_start_s, traj.steps().back().dwell_end_s,
@@ -325,12 +326,13 @@ TermMat kalman_covariance_n(const NominalTrajectory& traj, const NoiseDensities&
         Mat6xK B = Mat6xK::Zero();
         for (int c = 0; c < n; ++c) B.col(c) = m.B.col(idx[c]) * prior[c];
         cov.propagate(m.A, B, C_mid, q, d);
-        // Zero-velocity update: at rest and while the rate changes (the
-        // lever arms' tangential pulses) every block; at a constant rate
-        // once the table has turned kalman_update_turn_rad (the N x N work
-        // is all in the update).
+        // Zero-velocity update: at rest every block, in motion once the
+        // table has turned kalman_update_turn_rad (the N x N work is all in
+        // the update); with lever arms also every block while the rate
+        // changes (their tangential pulses).
         const double rate = w_b.norm();
-        const bool cruise = rate > kMovingRate && (bs.s1.w - bs.s0.w).norm() < kCruiseAccel * d;
+        const bool cruise = rate > kMovingRate &&
+                            (!lever || (bs.s1.w - bs.s0.w).norm() < kCruiseAccel * d);
         turn_since_update += rate * d;
         if (cruise && turn_since_update < opt.kalman_update_turn_rad) return;
         turn_since_update = 0;

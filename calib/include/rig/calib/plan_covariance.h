@@ -42,10 +42,11 @@ struct PlanCovarianceOptions {
   /// 5 deg/s, 0.5-deg ones 0.6 %).
   double kalman_block_turn_gsens_rad = 0.5 * kDeg;
   double kalman_motion_block_s = 2.0;
-  /// At a constant rate the zero-velocity update comes once the table has
-  /// turned this far (rad) since the last one (the blocks between only
-  /// propagate); at rest and while the rate changes every block is updated.
-  double kalman_update_turn_rad = 2.0 * kDeg;
+  /// In motion the zero-velocity update comes once the table has turned
+  /// this far (rad) since the last one (the blocks between only
+  /// propagate); at rest every block is updated, and with lever arms every
+  /// block while the rate changes.
+  double kalman_update_turn_rad = 4.0 * kDeg;
   double kalman_static_block_s = 10.0;
   KalmanPassOptions kalman;  ///< velocity sigma and the initial attitude prior
 };
