@@ -17,13 +17,6 @@
 namespace rig::daemon::test {
 namespace {
 
-std::string newest_run(const fs::path& runs) {
-  std::string best;
-  for (const auto& e : fs::directory_iterator(runs))
-    if (e.is_directory() && e.path().filename().string() > best) best = e.path().filename();
-  return best;
-}
-
 // GIVEN the emulated rig with the paper's Table 2 errors and noise
 // WHEN rigctl starts the 16-step plan and watches it
 // THEN the watch exits 0, the run reads back, and every parameter of the
@@ -46,11 +39,8 @@ TEST(Hil, FullPlanCalibratesWithinSigma) {
   EXPECT_NE(out.find("completed"), std::string::npos) << out;
   std::printf("HIL full plan: %.1f s wall\n", wall);
 
-  const std::string id = newest_run(rig.runs());
-  const fs::path dir = rig.runs() / id;
-  // Wait for the solve to land.
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
+  const fs::path dir = newest_run_after_solve(rig.runs());
+  const std::string id = dir.filename().string();
   const rig::Run rec = read_run(dir);
   EXPECT_EQ(rec.steps.size(), 16u);
   EXPECT_GT(rec.table.size(), 100u);
@@ -165,7 +155,7 @@ TEST(Hil, KalmanMethodWritesAKalmanCalibration) {
   const FullPlanResult r = run_full_plan_within_sigma(rig, 120s);
   std::printf("HIL kalman: %.1f s wall, worst |z| %.2f: %s\n", r.wall_s, r.worst_z,
               r.terms.c_str());
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json oc = final_outcome(dir);
   EXPECT_EQ(oc.value("solve", ""), "done") << oc.dump();
   EXPECT_EQ(oc.value("solve_method", ""), "kalman") << oc.dump();
@@ -228,9 +218,7 @@ TEST(Hil, ADesignedPlanRunsAsWrittenAndCalibratesWithinSigma) {
   ASSERT_EQ(rc, 0) << out;
   std::tie(rc, out) = rig.rigctl({"watch"}, 120s);
   ASSERT_EQ(rc, 0) << out << rig.rigd->output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
-  for (int i = 0; i < 500 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
+  const fs::path dir = newest_run_after_solve(rig.runs(), 500);
   const rig::Run rec = read_run(dir);
   EXPECT_EQ(rec.steps.size(), static_cast<size_t>(plan.step_count()));
   // Each dwell as the plan wrote it, and the plan's table time (from its
@@ -281,7 +269,7 @@ TEST(Hil, AbortMidRunKeepsTheData) {
   std::this_thread::sleep_for(200ms);
   EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["turntable"]["angles_deg"], a0);
 
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   json oc;
   for (int i = 0; i < 300; ++i) {
     oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
@@ -322,7 +310,7 @@ TEST(Hil, KillNineThenRestartListsInterrupted) {
   const double scale = st["rig"]["imu"]["time_scale"];
   rig.rigd->signal(SIGKILL);
   ASSERT_TRUE(rig.rigd->wait(5s).has_value());
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   EXPECT_FALSE(fs::exists(dir / "outcome.json"));
   const rig::Run rec = read_run(dir);
   ASSERT_FALSE(rec.imu.empty());
@@ -354,7 +342,7 @@ TEST(Hil, StartKeepsTheUnitsSerialAndModelInRunJson) {
   EXPECT_NE(bad.value("message", "").find("\"serial\""), std::string::npos) << bad.dump();
   auto [rc, out] = rig.rigctl({"start", "--serial", "SN-0042", "--model", "IMU-X100"});
   ASSERT_EQ(rc, 0) << out;
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const RunInfo info = read_run_info(dir / "run.json");
   EXPECT_EQ(info.unit_serial, "SN-0042");
   EXPECT_EQ(info.unit_model, "IMU-X100");
@@ -400,7 +388,7 @@ TEST(Hil, KilledMidRunThenRestartedTheNextRunSucceeds) {
   EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["turntable"]["watchdog_lapsed"], true);
   const json st = short_run(rig);
   EXPECT_EQ(st.value("state", ""), "completed") << st.dump() << rig.rigd->output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json oc = json::parse(slurp(dir / "outcome.json"));
   ASSERT_TRUE(oc.contains("preflight_cleared_faults")) << oc.dump(2);
   EXPECT_EQ(oc["preflight_cleared_faults"][0], "communication watchdog lapsed");
@@ -453,7 +441,7 @@ TEST(Hil, EstopMidRotationAborts) {
   ASSERT_TRUE(wrc.has_value());
   EXPECT_EQ(*wrc, 3) << watch.output();
   EXPECT_NE(watch.output().find("aborted: estop"), std::string::npos) << watch.output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json oc = json::parse(slurp(dir / "outcome.json"));
   EXPECT_EQ(oc["reason"], "estop");
   EXPECT_EQ(oc["phase_at_end"], "rotate");
@@ -487,7 +475,7 @@ TEST(Hil, GpioEstopLineMidRotationStopsWithinOneControlCycle) {
   EXPECT_EQ(*wrc, 3) << watch.output();
   EXPECT_NE(watch.output().find("aborted: estop"), std::string::npos) << watch.output();
 
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted");
   EXPECT_EQ(oc["reason"], "estop");
@@ -550,7 +538,7 @@ TEST(Hil, GpioInterlockOpenAborts) {
   ASSERT_TRUE(wrc.has_value());
   EXPECT_EQ(*wrc, 3) << watch.output();
   EXPECT_NE(watch.output().find("aborted: interlock"), std::string::npos) << watch.output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json oc = final_outcome(dir);
   EXPECT_EQ(oc["reason"], "interlock");
   ASSERT_TRUE(oc.contains("safety")) << oc.dump(2);
@@ -603,7 +591,7 @@ TEST(Hil, AStopThatFailsIsRecordedAsFailed) {
   rig.emulator->signal(SIGCONT);
   ASSERT_TRUE(wrc.has_value());
   EXPECT_EQ(*wrc, 3) << watch.output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   json oc = final_outcome(dir);
   // The failed stop's record arrives after its timeouts, maybe after the
   // final outcome: it amends the file then.
@@ -675,7 +663,7 @@ TEST(Hil, ResidentMemoryStaysFlatOverALongRun) {
   EXPECT_GT(t_s.back() - t_s.front(), 5000.0) << "the run did not record long enough";
   EXPECT_LT(peak, 64 * 1024);
   EXPECT_LT(last - first, 2048.0) << "resident memory grows with the run's length";
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   std::printf("HIL RSS: imu.csv %ju bytes on disk\n",
               static_cast<uintmax_t>(fs::file_size(dir / "imu.csv")));
   rig.rigctl({"abort"});
@@ -696,9 +684,7 @@ TEST(Hil, CaptureReplayGivesTheLiveCalibrationBitForBit) {
   ASSERT_EQ(rc, 0) << out;
   std::tie(rc, out) = rig.rigctl({"watch"}, 120s);
   ASSERT_EQ(rc, 0) << out << rig.rigd->output();
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
+  const fs::path dir = newest_run_after_solve(rig.runs());
   ASSERT_TRUE(fs::exists(dir / "bus.log"));
   const json rj = json::parse(slurp(dir / "run.json"));
   EXPECT_EQ(rj["imu"]["capture"]["file"], "bus.log") << rj;
@@ -734,7 +720,7 @@ TEST(Hil, ForeignMotorolaRatesLayoutCalibratesWithinSigma) {
   const FullPlanResult r = run_full_plan_within_sigma(rig, 120s);
   std::printf("HIL ACME layout: %.1f s wall, worst |z| %.2f: %s\n", r.wall_s, r.worst_z,
               r.terms.c_str());
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   const json rj = json::parse(slurp(dir / "run.json"));
   EXPECT_EQ(rj["imu"]["dbc"], "imu.dbc") << rj;
   EXPECT_EQ(rj["imu"]["map"], "imu-map.toml") << rj;
@@ -761,7 +747,7 @@ TEST(Hil, CanFdFloat32LayoutCalibratesWithinSigmaAndReplaysBitForBit) {
   const FullPlanResult r = run_full_plan_within_sigma(rig, 120s);
   std::printf("HIL CAN FD float32 layout: %.1f s wall, worst |z| %.2f: %s\n", r.wall_s, r.worst_z,
               r.terms.c_str());
-  const fs::path dir = rig.runs() / newest_run(rig.runs());
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
   {
     std::ifstream in(dir / "bus.log");
     std::string first;

@@ -3,12 +3,24 @@
 // the 16-step plan through rigctl.
 #pragma once
 
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 #include "canopen_rig.h"  // newest_run_id
 #include "rig/proto/run_format.h"
 
 namespace rig::daemon::test {
+
+/// The newest run's directory under `runs`, once its solve has written
+/// calibration.json (polled every 20 ms, at most `polls` times; returned
+/// either way, the caller checks what it needs).
+inline fs::path newest_run_after_solve(const fs::path& runs, int polls = 300) {
+  const fs::path dir = runs / newest_run_id(runs);
+  for (int i = 0; i < polls && !fs::exists(dir / "calibration.json"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return dir;
+}
 
 /// Expects every calibrated term within `max_z` sigma of the truth; returns
 /// the worst |z| and, in `terms`, each term's z ("dKax 0.63 ...").
@@ -48,9 +60,7 @@ inline FullPlanResult run_full_plan_within_sigma(RigFixture& rig, std::chrono::s
   if (rc != 0) return r;
   EXPECT_NE(out.find("step 16/16"), std::string::npos) << out;
   EXPECT_NE(out.find("completed"), std::string::npos) << out;
-  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  for (int i = 0; i < 300 && !fs::exists(dir / "calibration.json"); ++i)
-    std::this_thread::sleep_for(20ms);
+  const fs::path dir = newest_run_after_solve(rig.runs());
   const rig::Run rec = read_run(dir);
   EXPECT_EQ(rec.steps.size(), 16u);
   EXPECT_GT(rec.table.size(), 100u);
