@@ -88,6 +88,12 @@ void ImuStream::set_step(const LiveStep& s) {
   mb_pending_ = true;
 }
 
+void ImuStream::set_rest_window(double from_s, double to_s) {
+  std::lock_guard lk(mb_m_);
+  mb_rest_ = {from_s, to_s};
+  mb_pending_ = true;
+}
+
 void ImuStream::append_step(const StepWindow& w) {
   std::lock_guard lk(mb_m_);
   mb_steps_.push_back(w);
@@ -163,12 +169,19 @@ void ImuStream::take_mailbox() {
       mb_begin_ = false;
       step_ = LiveStep{};  // the new run's step 1 is a new step
       aligned_ = false;
+      rest_.reset();  // each run learns its own (a replay gives the same windows)
+      rest_from_s_ = rest_to_s_ = kNaN;
+      turning_t_.store(-std::numeric_limits<double>::infinity(), std::memory_order_relaxed);
       latency_.reset();
       last_flush_ = Clock::now();
       flushed_t_s_ = -std::numeric_limits<double>::infinity();
       storage_failed_ = false;
       capturing_ = writer_ && writer_->capturing();
       src_.set_capture(capturing_ ? this : nullptr);
+    }
+    if (mb_rest_) {
+      std::tie(rest_from_s_, rest_to_s_) = *mb_rest_;
+      mb_rest_.reset();
     }
     if (mb_step_) {
       const bool new_step = mb_step_->step != step_.step;
@@ -252,9 +265,17 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
 
   // Live step: coarse alignment on the static window, then navigate and fit.
   const double t = s.t_s;
+  const double rate_radps = s.dtheta_b.norm() / dt;
+  const bool turning = rest_.turning(rate_radps);
+  if (turning) {
+    turning_rate_.store(rate_radps, std::memory_order_relaxed);
+    turning_t_.store(t, std::memory_order_relaxed);
+  }
+  if (t > rest_from_s_ && t <= rest_to_s_ && !turning) rest_.add_rest(rate_radps);
   if (step_.step > 0) {
     if (!aligned_) {
       if (t > step_.align_start_s && !(t > step_.rotate_start_s)) {
+        if (!turning) rest_.add_rest(rate_radps);
         sum_dtheta_ += s.dtheta_b;
         sum_dv_ += s.dv_b;
         sum_dt_ += dt;
@@ -275,6 +296,7 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
     if (aligned_) {
       nav_.update(s.dtheta_b, s.dv_b, dt);
       if (t > step_.dwell_start_s) {
+        if (!turning) rest_.add_rest(rate_radps);
         const double tau = t - step_.dwell_start_s;
         dwell_dtheta_ += s.dtheta_b;
         dwell_dv_ += s.dv_b;
@@ -292,7 +314,7 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
 
   // Health.
   samples_.store(samples_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  last_t_.store(t, std::memory_order_relaxed);
+  last_t_.store(t, std::memory_order_release);  // after turning_t_: last_turning_t() is as new
   last_rx_ns_.store(ns_of(now), std::memory_order_relaxed);
   newest_rx_ns_ = ns_of(r.rx_time);
   if (std::isnan(win_t0_)) {

@@ -242,6 +242,28 @@ void Sequencer::command_done(uint64_t gen, const std::string& err) {
   if (pending_cmds_ == 0) polls_after_cmd_ = rig_.table.state().polls;
 }
 
+double Sequencer::rest_from_t() const {
+  return std::max(settled_t_, rig_.stream.last_turning_t());
+}
+
+bool Sequencer::imu_at_rest_since(double t) {
+  // The table said it is in position at settled_t_ (by its polls, wall
+  // time); the IMU's samples may still show the turn's end after that when
+  // the stream lags the polls. A settle of samples at rest after the last
+  // one that turned, in sensor time, before a window starts.
+  const double from = rest_from_t();
+  if (t >= from + timing_.settle_s) return true;
+  if (t > settled_t_ + timing_.settle_s + kImuTurningAfterSettledS) {
+    std::ostringstream m;
+    m.precision(3);
+    m << "turntable: reports in position but the IMU still turns ("
+      << rig_.stream.last_turning_rate_radps() / kDeg << " deg/s, " << t - settled_t_
+      << " s after; check the axis' encoder and the IMU's mounting)";
+    abort(m.str());
+  }
+  return false;
+}
+
 bool Sequencer::table_settled() const {
   const auto st = rig_.table.state();
   if (st.polls < polls_after_cmd_ + 2) return false;
@@ -316,6 +338,11 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
   switch (phase_) {
     case Phase::preflight: {
       if (std::isnan(phase_start_t_)) phase_start_t_ = t;
+      if (!preflight_rest_set_) {
+        // Nothing moves the table before the first position: the IMU's rest level.
+        rig_.stream.set_rest_window(t, INFINITY);
+        preflight_rest_set_ = true;
+      }
       if (std::isnan(run_t0_)) run_t0_ = t;
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - preflight_wall0_)
@@ -347,11 +374,13 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
       if (pending_cmds_ == 0 && table_settled()) {
         phase_ = Phase::settle;
         deadline_t_ = kNaN;
-        until_t_ = t + timing_.settle_s;
+        settled_t_ = t;
       }
       return;
     case Phase::settle:
-      if (t >= until_t_) begin_windows();
+      if (!imu_at_rest_since(t)) return;
+      settled_t_ = kNaN;
+      begin_windows();
       return;
     case Phase::static_window:
       if (t >= until_t_) {
@@ -369,16 +398,24 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
     case Phase::align:
       if (t >= until_t_) begin_rotation();
       return;
-    case Phase::rotate:
-      if (pending_cmds_ == 0 && table_settled()) {
+    case Phase::rotate: {
+      const double dwell_s = plan_.positions[pos_].rotations[rot_].dwell_s;
+      if (std::isnan(settled_t_)) {
+        if (pending_cmds_ > 0 || !table_settled()) return;
         deadline_t_ = kNaN;
-        const double dwell_s = plan_.positions[pos_].rotations[rot_].dwell_s;
-        rotate_end_ = t + timing_.settle_s;
-        until_t_ = rotate_end_ + dwell_s;
-        phase_ = Phase::dwell;
-        rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, rotate_end_, dwell_s});
+        settled_t_ = t;
+        // The live fit from the earliest the dwell can start.
+        rig_.stream.set_step(
+            {k_ + 1, align_start_, rotate_start_, settled_t_ + timing_.settle_s, dwell_s});
       }
+      if (!imu_at_rest_since(t)) return;
+      rotate_end_ = rest_from_t() + timing_.settle_s;
+      settled_t_ = kNaN;
+      until_t_ = rotate_end_ + dwell_s;
+      phase_ = Phase::dwell;
+      rig_.stream.set_step({k_ + 1, align_start_, rotate_start_, rotate_end_, dwell_s});
       return;
+    }
     case Phase::dwell:
       if (t >= until_t_) {
         rig_.stream.append_step(
@@ -460,6 +497,7 @@ void Sequencer::begin_position() {
   polls_after_cmd_ = st.polls;
   phase_ = Phase::move;
   const double t = sensor_now();
+  if (pos_ == 0) rig_.stream.set_rest_window(phase_start_t_, t);  // the preflight's end
   deadline_t_ =
       t +
       3.0 * (longest / timing_.move_rate_radps + timing_.move_rate_radps / timing_.accel_radps2) +
@@ -636,8 +674,16 @@ void Sequencer::solve_worker() {
                    oc.value("acceptance_error", ""));
     if (oc.value("record", "") == "failed")
       spdlog::error("run {}: not recorded: {}", self->id_, oc.value("record_error", ""));
-    else
-      spdlog::warn("run {}: no calibration: {}", self->id_, oc.value("solve_error", ""));
+    else if (oc.value("solve", "") != "done") {
+      std::string why = oc.value("solve_error", "");
+      const auto problems = oc.find("solve_problems");
+      if (why.empty() && problems != oc.end() && problems->is_array() && !problems->empty()) {
+        why = (*problems)[0].is_string() ? (*problems)[0].get<std::string>() : "";
+        if (problems->size() > 1)
+          why += " (and " + std::to_string(problems->size() - 1) + " more: report.txt)";
+      }
+      spdlog::warn("run {}: no calibration ({}): {}", self->id_, oc.value("solve", ""), why);
+    }
     self->phase_ = Phase::done;
     if (self->on_end_) self->on_end_();
   });

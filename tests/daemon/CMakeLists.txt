@@ -4,7 +4,7 @@
 
 rig_add_gtest(daemon_tests config_test.cpp protocol_test.cpp report_test.cpp control_test.cpp
               tls_test.cpp plan_dir_test.cpp run_solve_test.cpp log_test.cpp run_records_test.cpp
-              http_test.cpp)
+              http_test.cpp rest_level_test.cpp)
 target_link_libraries(daemon_tests PRIVATE rig_daemon)
 target_compile_definitions(daemon_tests PRIVATE RIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(daemon_tests rigd rigctl rigsim)

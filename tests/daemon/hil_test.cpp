@@ -223,8 +223,10 @@ TEST(Hil, ADesignedPlanRunsAsWrittenAndCalibratesWithinSigma) {
   EXPECT_EQ(rec.steps.size(), static_cast<size_t>(plan.step_count()));
   // Each dwell as the plan wrote it, and the plan's table time (from its
   // first alignment; the move there runs at rigd's [plan] move rate) within
-  // the budget plus rigd's end-of-turn latency, which at time scale 100 is
-  // ~1-2 s of sensor time a step (a 10-ms poll is 1 s; 628 s seen).
+  // the budget plus rigd's latency around each turn, which at time scale 100
+  // is ~4.5 s of sensor time a step (the 5-ms control cycle is 0.5 s, the
+  // command and the polls that see it done as much again; 706 s seen for
+  // 24 steps, 628 s for an earlier design's fewer steps).
   size_t k = 0;
   for (const auto& pos : plan.positions)
     for (const auto& rot : pos.rotations) {
@@ -234,7 +236,7 @@ TEST(Hil, ADesignedPlanRunsAsWrittenAndCalibratesWithinSigma) {
       ++k;
     }
   EXPECT_LE(rec.steps.back().dwell_end_s - rec.steps.front().align_start_s,
-            600.0 + 3.0 * static_cast<double>(rec.steps.size()));
+            600.0 + 6.0 * static_cast<double>(rec.steps.size()));
   const Calibration cal = read_calibration(dir / "calibration.json");
   EXPECT_EQ(cal.method, "kalman");
   std::string terms;
@@ -242,6 +244,56 @@ TEST(Hil, ADesignedPlanRunsAsWrittenAndCalibratesWithinSigma) {
       expect_terms_within_sigma(cal, read_calibration(rig.dir / "truth.json"), 4.5, &terms);
   std::printf("HIL designed plan: %zu steps, worst |z| %.2f: %s\n", rec.steps.size(), worst,
               terms.c_str());
+}
+
+// GIVEN an IMU whose samples reach rigd 4 s (sensor time) after the table
+//       answers, more than the 1-s settle (rigsim serve --imu-latency-s 4)
+// WHEN rigd runs the 16-step plan
+// THEN every alignment and dwell window in steps.csv holds samples at rest
+//      only (the window starts a settle after the IMU's last turning
+//      sample, not after the poll that said "in position"), and the run
+//      calibrates within sigma. Before, each dwell began ~1 s before the
+//      table stopped and rigcal refused the run (outliers).
+TEST(Hil, AnImuLateAgainstTheTableStillGetsItsWindowsAtRest) {
+  RigFixture rig("hil-imu-late");
+  rig.start_emulator({"--imu-latency-s", "4"});
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  const FullPlanResult r = run_full_plan_within_sigma(rig, 120s);
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
+  const rig::Run rec = read_run(dir);
+  ASSERT_EQ(rec.steps.size(), 16u);
+  // At rest: the earth rate (7.3e-5 rad/s) and the paper IMU's noise; a
+  // turn's last sample at 5 deg/s^2 is above 4e-4 rad/s.
+  const double rest_radps = 2e-4;
+  double worst_radps = 0;
+  // The shortest time from a turn's last turning sample to its dwell's start.
+  double margin_s = INFINITY;
+  for (size_t k = 0; k < rec.steps.size(); ++k) {
+    const StepWindow& w = rec.steps[k];
+    double last_turning_t = -INFINITY;
+    for (size_t i = 1; i < rec.imu.size() && rec.imu[i].t_s < w.dwell_end_s; ++i)
+      if (rec.imu[i].t_s > w.rotate_start_s &&
+          rec.imu[i].dtheta_b.norm() / (rec.imu[i].t_s - rec.imu[i - 1].t_s) >= rest_radps)
+        last_turning_t = rec.imu[i].t_s;
+    margin_s = std::min(margin_s, w.rotate_end_s - last_turning_t);
+    for (size_t i = 1; i < rec.imu.size(); ++i) {
+      const ImuSample& s = rec.imu[i];
+      const bool aligning = s.t_s > w.align_start_s && s.t_s <= w.rotate_start_s;
+      const bool dwelling = s.t_s > w.rotate_end_s && s.t_s <= w.dwell_end_s;
+      if (!aligning && !dwelling) continue;
+      const double rate = s.dtheta_b.norm() / (s.t_s - rec.imu[i - 1].t_s);
+      worst_radps = std::max(worst_radps, rate);
+      EXPECT_LT(rate, rest_radps) << "step " << k + 1 << " at " << s.t_s << " s ("
+                                  << (aligning ? "alignment" : "dwell") << ")";
+      if (rate >= rest_radps) break;
+    }
+  }
+  std::printf(
+      "HIL IMU 4 s late: %.1f s wall, fastest sample in a window %.2g rad/s, dwells start at "
+      "least %.2f s after the turn's last turning sample, worst |z| %.2f\n",
+      r.wall_s, worst_radps, margin_s, r.worst_z);
+  EXPECT_GT(margin_s, 0.9);  // the 1-s settle, less a sample
 }
 
 // GIVEN a run in its 6th step

@@ -370,4 +370,16 @@ TEST(RigsimServe, BadArgumentsExitTwoWithAClearMessage) {
   const int st = ::pclose(p);
   EXPECT_EQ(WEXITSTATUS(st), 2) << out;
   EXPECT_NE(out.find("bogus"), std::string::npos) << out;
+  // An IMU latency out of range, or without a paced clock, names the fix.
+  for (const auto& [args, says] :
+       {std::pair{"--imu-latency-s -1 --time-scale 100", "must be in [0, 60]"},
+        std::pair{"--imu-latency-s 2 --time-scale 0", "give --time-scale > 0"}}) {
+    const std::string c = kRigsim + " serve " + args + " --duration-s 1 2>&1";
+    FILE* q = ::popen(c.c_str(), "r");
+    ASSERT_NE(q, nullptr);
+    std::string o;
+    while (std::fgets(buf, sizeof buf, q)) o += buf;
+    EXPECT_EQ(WEXITSTATUS(::pclose(q)), 2) << args << ": " << o;
+    EXPECT_NE(o.find(says), std::string::npos) << args << ": " << o;
+  }
 }

@@ -51,7 +51,7 @@ void ImuPublisher::run() {
     // Sensor time k / rate: exact for the rates in use, no accumulated error.
     const double t = opt_.t0_s + static_cast<double>(k) / opt_.rate_hz;
     if (paced) {
-      const auto due = pacer.due(t);
+      const auto due = pacer.due(t + opt_.latency_s);
       const auto now = clock::now();
       if (due > now) {
         if (!batch.empty()) {
@@ -86,7 +86,8 @@ void ImuPublisher::run() {
       if (k % health_every == 0) {
         batch.push_back(imu::encode_health(
             {w.counter,
-             static_cast<int16_t>(std::lround(emulated_temperature_c(opt_, t) / imu::kTemperatureLsbC)),
+             static_cast<int16_t>(
+                 std::lround(emulated_temperature_c(opt_, t) / imu::kTemperatureLsbC)),
              static_cast<uint16_t>(std::lround(opt_.rate_hz)), latched},
             opt_.base_id));
         latched = 0;

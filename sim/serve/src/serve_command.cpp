@@ -41,6 +41,7 @@ struct ServeArgs {
   std::string turntable = "modbus-tcp:127.0.0.1:1502";
   std::string imu = "socketcand:127.0.0.1:29536:can0";
   double time_scale = 1.0;
+  double imu_latency_s = 0.0;
   std::optional<double> imu_rate_hz;
   std::string imu_dbc, imu_map;  ///< send the IMU in this map's layout
   std::optional<double> latitude_deg;
@@ -68,6 +69,10 @@ int run_serve(const ServeArgs& a) {
   if (!(a.time_scale >= 0) || !std::isfinite(a.time_scale))
     throw InputError("--time-scale must be >= 0 (1 = real time, 0 = as fast as possible)");
   if (!(a.duration_s >= 0)) throw InputError("--duration-s must be >= 0 (0 = until SIGTERM)");
+  if (!(a.imu_latency_s >= 0 && a.imu_latency_s <= 60))
+    throw InputError("--imu-latency-s must be in [0, 60] simulated seconds");
+  if (a.imu_latency_s > 0 && a.time_scale == 0)
+    throw InputError("--imu-latency-s needs a paced clock: give --time-scale > 0");
   Scenario s = load_scenario(a.scenario);
   if (a.imu_rate_hz) s.imu_rate_hz = *a.imu_rate_hz;
   if (a.latitude_deg) s.site.latitude_rad = *a.latitude_deg * kDeg;
@@ -105,6 +110,7 @@ int run_serve(const ServeArgs& a) {
                        a.imu + " carries classic CAN only (ip link set IFACE mtu 72)");
   }
   po.time_scale = a.time_scale;
+  po.latency_s = a.imu_latency_s;
   po.pacer = &pacer;
   po.temperature_warmup_c = 2.0;  // 25 degC at power-on, 27 degC warm (sim/README.md)
   if (a.duration_s > 0)
@@ -207,6 +213,10 @@ ServeCommand add_serve_command(CLI::App& app) {
   sub->add_option("--time-scale", args->time_scale,
                   "simulated seconds per wall second: 1 real time, N faster, 0 as fast as "
                   "possible (the IMU stream drives the clock)")
+      ->capture_default_str();
+  sub->add_option("--imu-latency-s", args->imu_latency_s,
+                  "send each IMU sample this much simulated time after the instant it measures "
+                  "(an IMU whose data arrive late against the turntable's answers; paced only)")
       ->capture_default_str();
   sub->add_option("--imu-rate,--imu-rate-hz", args->imu_rate_hz,
                   "IMU sample rate (Hz, 50..2000), overriding the scenario's");

@@ -22,6 +22,7 @@
 
 #include "rig/calib/dwell_fit.h"
 #include "rig/calib/navigator.h"
+#include "rig/daemon/rest_level.h"
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/turntable.h"
 #include "rig/proto/run_format.h"
@@ -145,6 +146,10 @@ class ImuStream final : private drivers::FrameTap {
   /// histogram.
   void begin_recording(std::unique_ptr<RunWriter> w, drivers::Turntable* table);
   void set_step(const LiveStep& s);
+  /// The samples in (from_s, to_s] (sensor time) are at rest: the table was
+  /// not commanded to move then (the preflight). They teach the rest level
+  /// as the steps' alignment and dwell windows do.
+  void set_rest_window(double from_s, double to_s);
   void append_step(const StepWindow& w);
   /// A static window of the plan (static.csv), once it is over.
   void append_static(const StaticWindow& w);
@@ -156,7 +161,13 @@ class ImuStream final : private drivers::FrameTap {
   /// Sensor seconds per wall second over the last window (0 before one).
   double time_scale() const { return time_scale_.load(std::memory_order_relaxed); }
   /// Sensor time of the newest sample (s); NaN before the first.
-  double last_t() const { return last_t_.load(std::memory_order_relaxed); }
+  double last_t() const { return last_t_.load(std::memory_order_acquire); }
+  /// Sensor time of the newest sample up to last_t() whose rate says the IMU
+  /// still turns (RestLevel, learnt from the run's alignment and dwell
+  /// windows); -inf when none since the run began or before the level is known.
+  double last_turning_t() const { return turning_t_.load(std::memory_order_relaxed); }
+  /// That sample's angular rate (rad/s).
+  double last_turning_rate_radps() const { return turning_rate_.load(std::memory_order_relaxed); }
   /// A write to the run failed ("" none).
   std::string storage_error() const;
   /// The sensor time of the sample being written when it failed (NaN: none).
@@ -185,6 +196,7 @@ class ImuStream final : private drivers::FrameTap {
   drivers::Turntable* mb_table_ = nullptr;
   bool mb_begin_ = false;
   std::optional<LiveStep> mb_step_;
+  std::optional<std::pair<double, double>> mb_rest_;
   std::vector<StepWindow> mb_steps_;
   std::vector<StaticWindow> mb_static_;
   std::function<void(const std::string&)> mb_end_;
@@ -212,6 +224,8 @@ class ImuStream final : private drivers::FrameTap {
   bool storage_failed_ = false;
   bool capturing_ = false;  ///< the run has a bus.log: imu.csv takes the captured samples only
   LiveStep step_;
+  RestLevel rest_;
+  double rest_from_s_ = kNaN, rest_to_s_ = kNaN;  ///< set_rest_window()
   bool aligned_ = false;
   Vec3 sum_dtheta_ = Vec3::Zero(), sum_dv_ = Vec3::Zero();
   double sum_dt_ = 0;
@@ -228,6 +242,7 @@ class ImuStream final : private drivers::FrameTap {
   LatencyHistogram latency_;
   std::atomic<uint64_t> samples_{0}, gaps_{0};
   std::atomic<double> rate_hz_meas_{0}, wall_rate_hz_{0}, time_scale_{0}, last_t_{kNaN};
+  std::atomic<double> turning_t_{-std::numeric_limits<double>::infinity()}, turning_rate_{0};
   std::atomic<int64_t> last_rx_ns_{0};
   std::atomic<int> live_step_{0}, dwell_n_{0};
   std::atomic<bool> navigating_{false};

@@ -71,6 +71,12 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   double sensor_now() const;
   void command_done(uint64_t gen, const std::string& err);
   bool table_settled() const;
+  /// Sensor time from which the IMU is at rest: settled_t_ or its last turning sample.
+  double rest_from_t() const;
+  /// A settle of samples at rest since rest_from_t(); aborts when the IMU
+  /// still turns kImuTurningAfterSettledS after the table said it stopped.
+  bool imu_at_rest_since(double t);
+  static constexpr double kImuTurningAfterSettledS = 30.0;
   void begin_position();
   /// After the settle: the static window, the alignment or the next position.
   void begin_windows();
@@ -120,6 +126,9 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   std::vector<int> moving_axes_;
   // Phase bookkeeping (sensor time, s).
   double phase_start_t_ = kNaN, until_t_ = kNaN, deadline_t_ = kNaN;
+  /// Sensor time at which the table first reported the move or turn done (NaN: not yet).
+  double settled_t_ = kNaN;
+  bool preflight_rest_set_ = false;  ///< the stream knows the preflight is at rest
   double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN, static_start_ = kNaN;
   double run_t0_ = kNaN;
   uint64_t preflight_samples0_ = 0, preflight_gaps0_ = 0;

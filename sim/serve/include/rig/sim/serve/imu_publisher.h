@@ -37,7 +37,11 @@ struct PublisherOptions {
   double temperature_warmup_c = 0.0;     ///< degC; 0 = constant
   double temperature_warmup_s = 1800.0;  ///< s, > 0
   double t0_s = 0.0;                     ///< simulated time of the first interval's start (s)
-  uint64_t max_samples = 0;              ///< stop after this many (0 = until stop())
+  /// Each sample leaves this much simulated time after the instant it
+  /// measures (paced only): an IMU whose data reach the bus late against
+  /// the turntable's answers (s, >= 0).
+  double latency_s = 0.0;
+  uint64_t max_samples = 0;  ///< stop after this many (0 = until stop())
   /// Shared simulated clock (already started); null: the publisher paces
   /// itself with Pacer(time_scale) anchored at t0_s when its thread starts.
   const Pacer* pacer = nullptr;
