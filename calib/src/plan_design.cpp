@@ -316,7 +316,7 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
   // Chain lengths to try: a step takes at least two windows' worth of time
   // once (dwell, which is the next alignment) plus its turn.
   std::vector<int> lengths;
-  for (int K : {6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64})
+  for (int K : {6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80})
     if (opt.method == PlanMethod::kalman || 3 * K >= opt.terms.size()) lengths.push_back(K);
   const int n = static_cast<int>(lengths.size());
   std::vector<Candidate> best(n);
@@ -358,6 +358,11 @@ DesignResult design_plan(const DesignTable& table, const DesignOptions& opt) {
       for (int r = 0; r < 4; ++r) {
         Chain c = random_chain(K, axes, rng);
         Candidate cc = eval_chain(c);
+        if (!std::isfinite(cc.objective) && c.rate_level > 0) {
+          // Too slow for the budget (long chains): the same turns at the rate limit.
+          c.rate_level = 0;
+          cc = eval_chain(c);
+        }
         if (cc.objective < cur_c.objective) {
           cur = c;
           cur_c = cc;
