@@ -202,6 +202,14 @@ void ImuStream::take_mailbox() {
         navigating_ = false;
         dwell_n_ = 0;
         for (auto& y : y2_) y = kNaN;
+      } else if (std::isfinite(step_.dwell_start_s) &&
+                 mb_step_->dwell_start_s != step_.dwell_start_s) {
+        // The dwell starts later than first said (the IMU still turned):
+        // its sums start over with it.
+        dwell_dtheta_.setZero();
+        dwell_dv_.setZero();
+        dwell_dt_ = 0;
+        dwell_n_ = 0;
       }
       step_ = *mb_step_;
       mb_step_.reset();
