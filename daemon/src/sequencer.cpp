@@ -153,6 +153,9 @@ void Sequencer::start(const json& options) {
       throw InputError(reserve_path().string() + ": cannot write (is the disk full?)");
   }
   rig_.stream.begin_recording(std::move(writer), &rig_.table);
+  // Nothing moves the table before the first position: the preflight's
+  // samples teach the IMU's rest level (closed in begin_position()).
+  rig_.stream.set_rest_window(-INFINITY, INFINITY);
 
   const auto st = rig_.table.state();
   for (int a = 0; a < 3; ++a) target_[a] = st.axis[a].angle_rad;
@@ -338,11 +341,6 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
   switch (phase_) {
     case Phase::preflight: {
       if (std::isnan(phase_start_t_)) phase_start_t_ = t;
-      if (!preflight_rest_set_) {
-        // Nothing moves the table before the first position: the IMU's rest level.
-        rig_.stream.set_rest_window(t, INFINITY);
-        preflight_rest_set_ = true;
-      }
       if (std::isnan(run_t0_)) run_t0_ = t;
       const double wall =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - preflight_wall0_)
@@ -497,7 +495,7 @@ void Sequencer::begin_position() {
   polls_after_cmd_ = st.polls;
   phase_ = Phase::move;
   const double t = sensor_now();
-  if (pos_ == 0) rig_.stream.set_rest_window(phase_start_t_, t);  // the preflight's end
+  if (pos_ == 0) rig_.stream.set_rest_window(-INFINITY, t);  // the preflight's end
   deadline_t_ =
       t +
       3.0 * (longest / timing_.move_rate_radps + timing_.move_rate_radps / timing_.accel_radps2) +

@@ -361,25 +361,19 @@ TEST(RigsimServe, ALapsedWatchdogStopsTheAxes) {
 }
 
 TEST(RigsimServe, BadArgumentsExitTwoWithAClearMessage) {
-  const std::string cmd = kRigsim + " serve --imu bogus:x --time-scale 100 --duration-s 1 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[512];
-  while (std::fgets(buf, sizeof buf, p)) out += buf;
-  const int st = ::pclose(p);
-  EXPECT_EQ(WEXITSTATUS(st), 2) << out;
-  EXPECT_NE(out.find("bogus"), std::string::npos) << out;
-  // An IMU latency out of range, or without a paced clock, names the fix.
+  // A transport it cannot open; an IMU latency out of range, or without a
+  // paced clock: exit 2 and a message that names it or the fix.
   for (const auto& [args, says] :
-       {std::pair{"--imu-latency-s -1 --time-scale 100", "must be in [0, 60]"},
+       {std::pair{"--imu bogus:x --time-scale 100", "bogus"},
+        std::pair{"--imu-latency-s -1 --time-scale 100", "must be in [0, 60]"},
         std::pair{"--imu-latency-s 2 --time-scale 0", "give --time-scale > 0"}}) {
-    const std::string c = kRigsim + " serve " + args + " --duration-s 1 2>&1";
-    FILE* q = ::popen(c.c_str(), "r");
-    ASSERT_NE(q, nullptr);
-    std::string o;
-    while (std::fgets(buf, sizeof buf, q)) o += buf;
-    EXPECT_EQ(WEXITSTATUS(::pclose(q)), 2) << args << ": " << o;
-    EXPECT_NE(o.find(says), std::string::npos) << args << ": " << o;
+    const std::string cmd = kRigsim + " serve " + args + " --duration-s 1 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, p)) out += buf;
+    EXPECT_EQ(WEXITSTATUS(::pclose(p)), 2) << args << ": " << out;
+    EXPECT_NE(out.find(says), std::string::npos) << args << ": " << out;
   }
 }

@@ -128,7 +128,6 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   double phase_start_t_ = kNaN, until_t_ = kNaN, deadline_t_ = kNaN;
   /// Sensor time at which the table first reported the move or turn done (NaN: not yet).
   double settled_t_ = kNaN;
-  bool preflight_rest_set_ = false;  ///< the stream knows the preflight is at rest
   double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN, static_start_ = kNaN;
   double run_t0_ = kNaN;
   uint64_t preflight_samples0_ = 0, preflight_gaps0_ = 0;
