@@ -296,6 +296,32 @@ TEST(Hil, AnImuLateAgainstTheTableStillGetsItsWindowsAtRest) {
   EXPECT_GT(margin_s, 0.9);  // the 1-s settle, less a sample
 }
 
+// GIVEN a table that reports in position while the IMU still turns for
+//       more than 30 s of sensor time (here: IMU samples 45 s late)
+// WHEN rigd runs the plan
+// THEN it aborts in the first turn's settle, naming the cause, and keeps
+//      the data
+TEST(Hil, ATableInPositionWhileTheImuStillTurnsAborts) {
+  RigFixture rig("hil-imu-turns");
+  rig.start_emulator({"--imu-latency-s", "45"});
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  auto [rc, out] = rig.rigctl({"start"});
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rig.rigctl({"watch"}, 60s);
+  EXPECT_NE(rc, 0) << out;
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc["state"], "aborted") << oc;
+  EXPECT_NE(oc.value("reason", "").find("turntable: reports in position but the IMU still turns"),
+            std::string::npos)
+      << oc;
+  EXPECT_EQ(oc.value("steps_done", -1), 0) << oc;
+  // The samples so far are kept (no step is: the first never ended).
+  EXPECT_GT(fs::file_size(dir / "imu.csv"), 100'000u);
+  std::printf("HIL IMU turning after in-position: %s\n", oc.value("reason", "").c_str());
+}
+
 // GIVEN a run in its 6th step
 // WHEN rigctl aborts it
 // THEN watch exits non-zero, the run is marked aborted with the data kept
@@ -322,12 +348,7 @@ TEST(Hil, AbortMidRunKeepsTheData) {
   EXPECT_EQ(rig.request({{"cmd", "status"}})["rig"]["turntable"]["angles_deg"], a0);
 
   const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  json oc;
-  for (int i = 0; i < 300; ++i) {
-    oc = json::parse(slurp(dir / "outcome.json"), nullptr, false);
-    if (oc.is_object() && oc.value("solve", "") != "pending") break;
-    std::this_thread::sleep_for(20ms);
-  }
+  const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted");
   EXPECT_EQ(oc["reason"], "requested");
   const rig::Run rec = read_run(dir);
