@@ -126,7 +126,8 @@ struct TurntableWorker::Impl final : TurntableLink {
     TurntableState s;
     {
       std::lock_guard lk(m);
-      st.connected = true;
+      // Not `connected`: that is the worker's, set once open() and the
+      // first poll are done (a reading during open() may be partial).
       st.axis = r.axis;
       st.estop = r.estop;
       st.interlock_closed = r.interlock_closed;
@@ -153,6 +154,15 @@ struct TurntableWorker::Impl final : TurntableLink {
   void set_linked(bool on) {
     std::lock_guard lk(link_m);
     linked = on;
+  }
+  /// Opens the link and polls once, so that the state is whole before it
+  /// says connected; returns the identification. Throws what open() and
+  /// poll() throw (the caller closes).
+  std::string open_link() {
+    std::string id = p.open(*this);
+    p.poll(Clock::now());
+    set_linked(true);
+    return id;
   }
   /// The link failed: close it (the worker reconnects).
   void drop_link(const std::string& why) {
@@ -276,8 +286,7 @@ struct TurntableWorker::Impl final : TurntableLink {
         }
         lk.unlock();
         try {
-          std::string id = p.open(*this);
-          set_linked(true);
+          std::string id = open_link();
           lk.lock();
           ident = std::move(id);
           st.connected = true;
@@ -382,9 +391,7 @@ void TurntableWorker::connect() {
       backoff = std::min(backoff * 2, I.opt.backoff_max);
     }
     try {
-      std::string id = I.p.open(I);
-      I.p.poll(Clock::now());  // a valid state before connect() returns
-      I.set_linked(true);
+      std::string id = I.open_link();
       {
         std::lock_guard lk(I.m);
         I.ident = std::move(id);

@@ -3,19 +3,23 @@
 // pre-empts a command that waits on an axis that does not answer; a stop
 // that fails while the link is down leaves the driver polling once it is
 // back; a stall of the table does not turn its late answers into a link
-// loss; faults arrive as protocol-neutral causes.
+// loss; faults arrive as protocol-neutral causes; the state says connected
+// only once a whole reading is in.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <future>
 #include <mutex>
+#include <thread>
 
 #include "../loopback_port.h"
 #include "rig/base/units.h"
 #include "rig/drivers/canopen_turntable.h"
 #include "rig/drivers/modbus_turntable.h"
 #include "rig/drivers/turntable_registry.h"
+#include "rig/drivers/turntable_worker.h"
 #include "rig/proto/canopen.h"
 #include "rig/proto/modbus_map.h"
 #include "rig/proto/run_format.h"
@@ -98,7 +102,67 @@ struct QuickStopWatch {
   }
 };
 
+/// A protocol whose open() publishes a partial reading before it returns,
+/// as the CANopen start-up does for the SYNC cycles before the first
+/// complete one (the axes whose TPDOs have not arrived read 0).
+struct PartialOpenProtocol : TurntableProtocol {
+  const Turntable* worker = nullptr;
+  TurntableLink* link = nullptr;
+  std::atomic<int> opens{0};
+  std::atomic<bool> connected_during_open{false};
+  std::atomic<bool> lose_link{false};
+  static constexpr double kAngle_rad = 0.25;
+  std::string describe() const override { return "partial-open"; }
+  std::string open(TurntableLink& l) override {
+    link = &l;
+    TurntableState partial;
+    partial.axis[0].angle_rad = kAngle_rad;  // the middle and inner axes not read yet
+    l.publish(partial, false);
+    if (worker->state().connected) connected_during_open = true;
+    ++opens;
+    return "a table that reads its axes one by one";
+  }
+  void close() override {}
+  void poll(Clock::time_point) override {
+    if (lose_link.exchange(false)) throw LinkError("partial-open: link lost");
+    TurntableState whole;
+    for (auto& a : whole.axis) a.angle_rad = kAngle_rad;
+    link->publish(whole, true);
+    std::this_thread::sleep_for(1ms);
+  }
+  void execute(const TurntableCommand&) override {}
+  void send_stop() override {}
+};
+
 }  // namespace
+
+// GIVEN a protocol whose start-up publishes a reading of one axis of three
+//       (the CANopen drives' TPDOs arrive one by one)
+// WHEN the worker connects, and connects again after losing the link
+// THEN the state never says connected while open() runs, and once it does,
+//      every axis holds the whole reading (the CI once saw "connected" with
+//      angles [10, 0, 0] against the drives' [10, 60, 370])
+TEST(TurntableWorker, ConnectedOnlyOnceTheReadingIsWhole) {
+  auto owned = std::make_unique<PartialOpenProtocol>();
+  PartialOpenProtocol& proto = *owned;
+  WorkerOptions o;
+  o.poll_period = 2ms;
+  o.backoff_initial = 5ms;
+  TurntableWorker tw(std::move(owned), o);
+  proto.worker = &tw;
+  tw.connect();
+  EXPECT_FALSE(proto.connected_during_open);
+  const auto check_whole = [&](const TurntableState& s) {
+    EXPECT_TRUE(s.connected);
+    for (const auto& a : s.axis) EXPECT_EQ(a.angle_rad, PartialOpenProtocol::kAngle_rad);
+  };
+  check_whole(tw.state());
+
+  proto.lose_link = true;
+  ASSERT_TRUE(wait_for([&] { return proto.opens >= 2 && tw.state().connected; }, 2s));
+  EXPECT_FALSE(proto.connected_during_open) << "connected during the reconnect's open()";
+  check_whole(tw.state());
+}
 
 // GIVEN a CANopen table whose middle drive has lost power, and a move of
 //       that axis waiting on an SDO answer that never comes (5 s timeout)
