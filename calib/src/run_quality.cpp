@@ -7,6 +7,7 @@
 #include "rig/calib/kalman_solver.h"
 #include "rig/calib/step_observation.h"
 #include "rig/calib/systematic_solver.h"
+#include "rig/proto/imu_can.h"
 
 namespace rig {
 
@@ -15,6 +16,13 @@ namespace {
 std::string fmt(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
+/// A sensor time (s), to the ms.
+std::string fmt_s(double t_s) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.3f", t_s);
   return b;
 }
 
@@ -146,6 +154,44 @@ std::vector<std::string> describe_outliers(const Run& run,
   std::vector<std::string> out;
   for (size_t i = 0; i < outliers.size() && i < kOutliersListed; ++i)
     out.push_back(describe_outlier(run, outliers[i]));
+  return out;
+}
+
+std::vector<std::string> find_unfit_imu_samples(const Run& run) {
+  std::vector<std::string> out;
+  for (const ImuStatusRun& f : run.imu_status) {
+    const unsigned unfit = f.status & proto::imu::kStatusUnfit;
+    if (unfit == 0) continue;
+    // The steps it reaches into. The sample at t_s covers (t_s - period,
+    // t_s]: a step is the interval (align_start_s, dwell_end_s].
+    const StepWindow* first = nullptr;
+    const StepWindow* last = nullptr;
+    for (const StepWindow& w : run.steps)
+      if (f.end_s > w.align_start_s && f.start_s <= w.dwell_end_s) {
+        if (!first) first = &w;
+        last = &w;
+      }
+    if (!first) continue;
+    std::string d =
+        f.line ? run.imu_status_from + ":" + std::to_string(f.line) : run.imu_status_from;
+    d += ": the IMU flagged " + std::to_string(f.samples) + " sample(s) ";
+    d += proto::imu::status_text(unfit);
+    d += " at ";
+    d += fmt_s(f.start_s);
+    if (f.samples > 1) {
+      d += '-';  // (a string literal + std::string here trips GCC 12's -Wrestrict)
+      d += fmt_s(f.end_s);
+    }
+    d += first == last
+             ? " s, in step " + std::to_string(first->step)
+             : " s, in steps " + std::to_string(first->step) + "-" + std::to_string(last->step);
+    d += " (";
+    d += fmt_s(first->align_start_s);
+    d += '-';
+    d += fmt_s(last->dwell_end_s);
+    d += " s): data the IMU itself marks unfit";
+    out.push_back(std::move(d));
+  }
   return out;
 }
 

@@ -95,6 +95,20 @@ int cmd_solve(const SolveArgs& a) {
     problems.push_back(what + ", replaced by their neighbours' mean");
     extra["outliers"] = listed;
   }
+  if (const auto unfit = rig::find_unfit_imu_samples(run); !unfit.empty()) {
+    for (const std::string& d : unfit) std::fprintf(stderr, "rigcal: unfit: %s\n", d.c_str());
+    const std::string what = std::to_string(unfit.size()) + " run(s) of IMU samples flagged unfit";
+    if (!a.force) {
+      std::fprintf(stderr,
+                   "rigcal: error: %s in %s (the IMU's status bits); no calibration solved or "
+                   "written. Record the run again, or give --force to solve with them as "
+                   "recorded\n",
+                   what.c_str(), a.run_dir.c_str());
+      return rig::kExitRejected;
+    }
+    problems.push_back(what + ", used as recorded");
+    extra["unfit_imu_samples"] = unfit;
+  }
   rig::Calibration cal;
   cal.method = a.method;
   cal.has_sigma = true;

@@ -30,6 +30,7 @@
 #include "rig/drivers/imu_source.h"
 #include "rig/drivers/safety.h"
 #include "rig/drivers/turntable_registry.h"
+#include "rig/proto/imu_can.h"
 #include "rig/proto/plan.h"
 #include "rig/proto/run_format.h"
 
@@ -454,6 +455,9 @@ struct Daemon::Impl {
             {"gaps", h.gaps},
             {"lost", h.lost},
             {"bad", h.bad},
+            {"status", h.status},
+            {"status_text", proto::imu::status_text(h.status)},
+            {"unfit", h.unfit},
             {"rate_hz", h.rate_hz},
             {"wall_rate_hz", h.wall_rate_hz},
             {"time_scale", h.time_scale},
@@ -636,6 +640,12 @@ struct Daemon::Impl {
   /// Why a run cannot start now (null: it can).
   json start_refused() const {
     if (!rig_ready) return error_reply("rig_not_ready", "the rig is not reachable: " + rig_error);
+    if (const unsigned bits = stream->health().status & proto::imu::kStatusFaulted)
+      return error_reply("imu_not_ready", "the IMU flags its samples " +
+                                              proto::imu::status_text(bits) +
+                                              " (status bits, proto/imu-can.md): its data are "
+                                              "not for navigation; start once it clears "
+                                              "(rigctl status: rig.imu.status_text)");
     if (plan_loading)
       return error_reply("busy", "another start is reading its plan file; try again");
     if (seq && !seq->done())

@@ -4,6 +4,7 @@
 
 #include "rig/calib/alignment.h"
 #include "rig/drivers/error.h"
+#include "rig/proto/imu_can.h"
 
 namespace rig::daemon {
 
@@ -125,6 +126,10 @@ double ImuStream::storage_error_t_s() const {
 StreamHealth ImuStream::health() const {
   StreamHealth h;
   h.samples = samples_.load();
+  h.status = status_.load();
+  h.unfit = unfit_.load();
+  h.faulted = faulted_.load();
+  h.faulted_bits = faulted_bits_.load();
   const auto c = src_.counters();
   h.lost = c.lost;
   h.bad = c.bad_checksum + c.incomplete + c.malformed;
@@ -142,6 +147,16 @@ StreamHealth ImuStream::health() const {
   std::lock_guard lk(err_m_);
   h.link_error = link_error_;
   return h;
+}
+
+std::pair<uint64_t, double> ImuStream::count_at() const {
+  for (;;) {
+    const uint64_t seq = count_seq_.load(std::memory_order_acquire);
+    const uint64_t n = samples_.load(std::memory_order_relaxed);
+    const double t = last_t_.load(std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if ((seq & 1) == 0 && count_seq_.load(std::memory_order_relaxed) == seq) return {n, t};
+  }
 }
 
 LiveFit ImuStream::live() const {
@@ -176,6 +191,7 @@ void ImuStream::take_mailbox() {
       last_flush_ = Clock::now();
       flushed_t_s_ = -std::numeric_limits<double>::infinity();
       storage_failed_ = false;
+      status_runner_ = ImuStatusRunner{};
       capturing_ = writer_ && writer_->capturing();
       src_.set_capture(capturing_ ? this : nullptr);
     }
@@ -232,6 +248,8 @@ void ImuStream::take_mailbox() {
     if (capturing_) src_.set_capture(nullptr);
     capturing_ = false;
     try {
+      if (ImuStatusRun open; writer_ && !storage_failed_ && status_runner_.finish(open))
+        writer_->append_imu_status(open);  // the samples flagged up to the end
       if (writer_) writer_->close();
     } catch (const std::exception& e) {
       err = e.what();
@@ -260,7 +278,9 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
 
   if (writer_ && !storage_failed_ && (!capturing_ || r.captured)) {
     try {
-      writer_->append_imu(s);                       // into a reserved buffer: no allocation
+      writer_->append_imu(s);  // into a reserved buffer: no allocation
+      if (ImuStatusRun ended; status_runner_.add(s.t_s, r.status, ended))
+        writer_->append_imu_status(ended);          // a row per change of the flags, not per sample
       if (s.t_s - flushed_t_s_ >= kFlushSensorS) {  // a write every kFlushSensorS, not per sample
         writer_->flush();
         flushed_t_s_ = s.t_s;
@@ -320,9 +340,23 @@ void ImuStream::on_sample(const drivers::ImuReading& r, Clock::time_point now) n
     }
   }
 
-  // Health.
+  // Health. The count and the newest time change under a sequence number
+  // (odd while they do): count_at() reads them as one pair.
+  const uint64_t seq = count_seq_.load(std::memory_order_relaxed);
+  count_seq_.store(seq + 1, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);
   samples_.store(samples_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  status_.store(r.status, std::memory_order_relaxed);
+  if (r.status & proto::imu::kStatusUnfit) {  // rare: stores only for a flagged sample
+    unfit_.store(unfit_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    if (const unsigned f = r.status & proto::imu::kStatusFaulted) {
+      faulted_.store(faulted_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+      faulted_bits_.store(faulted_bits_.load(std::memory_order_relaxed) | f,
+                          std::memory_order_relaxed);
+    }
+  }
   last_t_.store(t, std::memory_order_release);  // after turning_t_: last_turning_t() is as new
+  count_seq_.store(seq + 2, std::memory_order_release);
   last_rx_ns_.store(ns_of(now), std::memory_order_relaxed);
   newest_rx_ns_ = ns_of(r.rx_time);
   if (std::isnan(win_t0_)) {

@@ -187,6 +187,7 @@ json solve_run_directory(const fs::path& dir, const std::string& id, int steps_p
     if (outliers.size() > kOutliersListed)
       problems.push_back("... and " + std::to_string(outliers.size() - kOutliersListed) +
                          " more outliers");
+    for (const std::string& d : find_unfit_imu_samples(run)) problems.push_back("unfit: " + d);
     const MethodSolution first = [&] {
       try {
         return solve_with(run, method, settings.terms);

@@ -8,12 +8,14 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "rig/daemon/run_records.h"
 #include "rig/daemon/run_solve.h"
 #include "rig/daemon/run_store.h"
 #include "rig/daemon/version.h"
 #include "rig/drivers/transport_spec.h"
+#include "rig/proto/imu_can.h"
 #include "rig/proto/run_format.h"
 
 namespace rig::daemon {
@@ -128,6 +130,7 @@ void Sequencer::start(const json& options) {
   info.unit_model = options.value("model", "");
   auto writer = std::make_unique<RunWriter>(dir_, info);
   writer->open_temperature();  // rows from the IMU's health frames (ImuStream)
+  writer->open_imu_status();   // rows of the samples the IMU flagged (ImuStream)
   if (plan_.has_static_windows()) writer->open_static();  // rows as the windows end
   json meta = {{"format", "rigd-run/1"},
                {"id", id_},
@@ -173,8 +176,10 @@ void Sequencer::start(const json& options) {
   phase_ = Phase::preflight;
   wall0_ = preflight_wall0_ = std::chrono::steady_clock::now();
   const auto h = rig_.stream.health();
-  preflight_samples0_ = h.samples;
+  std::tie(preflight_samples0_, preflight_t0_) = rig_.stream.count_at();
   preflight_gaps0_ = h.gaps;
+  faulted0_ = faulted_logged_ = h.faulted;
+  unfit0_ = h.unfit;
   phase_start_t_ = sensor_now();
   spdlog::info("run {}: started ({} steps, plan {}, align {} s, dwell {} s) in {}", id_,
                steps_total(), plan_.name, timing_.align_s, timing_.dwell_s, dir_.string());
@@ -309,6 +314,19 @@ void Sequencer::check_safety(drivers::SafetyTrip trip, const std::string& trip_r
     return abort(m.str());
   }
   if (const auto e = rig_.stream.storage_error(); !e.empty()) return abort("storage: " + e);
+  // Samples the IMU itself flags faulty or in warm-up are recorded (the
+  // solve refuses a step that holds them): say so while it happens, not
+  // only at the end. Saturation is judged by the solve alone: a fast move
+  // between positions clips honestly and is in no step.
+  if (h.faulted > faulted_logged_ &&
+      std::chrono::steady_clock::now() - faulted_logged_at_ >= std::chrono::seconds(10)) {
+    faulted_logged_ = h.faulted;
+    faulted_logged_at_ = std::chrono::steady_clock::now();
+    spdlog::warn(
+        "run {}: the IMU flagged {} sample(s) of this run {} (imu_status.csv); a step that holds "
+        "them will not calibrate",
+        id_, h.faulted - faulted0_, proto::imu::status_text(h.faulted_bits));
+  }
 }
 
 void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
@@ -340,6 +358,10 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
   }
   switch (phase_) {
     case Phase::preflight: {
+      if (std::isnan(preflight_t0_)) {  // no sample yet at start()
+        std::tie(preflight_samples0_, preflight_t0_) = rig_.stream.count_at();
+        phase_start_t_ = preflight_t0_;
+      }
       if (std::isnan(phase_start_t_)) phase_start_t_ = t;
       if (std::isnan(run_t0_)) run_t0_ = t;
       const double wall =
@@ -353,8 +375,12 @@ void Sequencer::tick(drivers::SafetyTrip trip, const std::string& trip_reason) {
         return;
       }
       const auto h = rig_.stream.health();
-      const double n = static_cast<double>(h.samples - preflight_samples0_);
-      const double rate = n / (t - phase_start_t_);
+      // The count and the time as one pair: read apart, they disagree by
+      // the samples that came in between (a burst on a slow host read 11 %
+      // high at 50 Hz).
+      const auto [n1, t1] = rig_.stream.count_at();
+      if (!(t1 > preflight_t0_)) return;  // preflight_s = 0: a sample more
+      const double rate = static_cast<double>(n1 - preflight_samples0_) / (t1 - preflight_t0_);
       if (std::abs(rate / cfg_.imu_rate_hz - 1.0) > 0.02) {
         std::ostringstream m;
         m << "preflight: IMU delivers " << rate << " samples per sensor second, expected "
@@ -645,6 +671,7 @@ void Sequencer::solve_worker() {
     const auto h = self->rig_.stream.health();
     oc["stream"] = {{"samples", h.samples},
                     {"gaps", h.gaps},
+                    {"unfit", h.unfit - self->unfit0_},
                     {"latency_p50_us", h.latency_p50_us},
                     {"latency_p99_us", h.latency_p99_us},
                     {"latency_max_us", h.latency_max_us}};

@@ -63,4 +63,22 @@ void Quantizer::quantize(const double dtheta_rad[3], const double dv_mps[3], Wir
   if (sat_a) out.status |= kAccelSaturated;
 }
 
+std::string status_text(unsigned bits) {
+  static const char* const kNames[8] = {"gyro fault",
+                                        "accelerometer fault",
+                                        "gyro saturated",
+                                        "accelerometer saturated",
+                                        "temperature outside the calibrated range",
+                                        "clock not disciplined",
+                                        "warm-up",
+                                        "reserved bit 7"};
+  std::string out;
+  for (int b = 0; b < 8; ++b)
+    if (bits & (1u << b)) {
+      if (!out.empty()) out += ", ";
+      out += kNames[b];
+    }
+  return out;
+}
+
 }  // namespace rig::proto::imu

@@ -465,6 +465,42 @@ std::vector<TemperatureSample> read_temperature_csv(const fs::path& p) {
   return out;
 }
 
+std::vector<ImuStatusRun> read_imu_status_csv(const fs::path& p) {
+  std::vector<ImuStatusRun> out;
+  if (!fs::exists(p)) return out;
+  static const char* const names[] = {"start_s", "end_s", "status", "samples", ""};
+  LineReader r(p);
+  expect_header(r, "start_s,end_s,status,samples");
+  std::string_view line;
+  double v[4];
+  double prev_end = -INFINITY;
+  while (r.next(line)) {
+    if (line.empty() || line == "\r") continue;
+    parse_row<4>(line, r, names, v);
+    if (!(v[0] <= v[1]))
+      throw InputError(r.where() + ": start_s " + fmt_g(v[0]) + " is after end_s " + fmt_g(v[1]) +
+                       "; a row spans its first to its last flagged sample");
+    if (!(v[0] > prev_end))
+      throw InputError(r.where() + ": start_s " + fmt_g(v[0]) +
+                       " is not after the previous row's end_s " + fmt_g(prev_end) +
+                       "; list the rows in time order, without overlap");
+    if (!(v[2] >= 1 && v[2] <= 255 && v[2] == std::floor(v[2])))
+      throw InputError(r.where() + ": status " + fmt_g(v[2]) +
+                       " is not an integer in 1..255; the column holds the IMU's status bits "
+                       "(proto/imu-can.md), and a row only flagged samples");
+    if (!(v[3] >= 1 && v[3] <= 9e15 && v[3] == std::floor(v[3])))
+      throw InputError(r.where() + ": samples " + fmt_g(v[3]) +
+                       " is not a positive integer; it counts the flagged samples of the row");
+    if ((v[3] == 1) != (v[0] == v[1]))
+      throw InputError(r.where() + ": " + fmt_g(v[3]) + " sample(s) from " + fmt_g(v[0]) + " to " +
+                       fmt_g(v[1]) + " s: one sample has start_s = end_s, more than one do not");
+    prev_end = v[1];
+    out.push_back(ImuStatusRun{v[0], v[1], static_cast<unsigned>(v[2]), static_cast<uint64_t>(v[3]),
+                               r.line_no()});
+  }
+  return out;
+}
+
 namespace {
 /// steps.csv's windows against the IMU data's span.
 void check_steps_against_imu(const Run& run) {
@@ -514,6 +550,10 @@ Run read_run(const fs::path& dir) {
   run.static_windows = read_static_csv(dir / "static.csv");
   run.table = read_table_csv(dir / "table.csv");
   run.imu = read_imu_csv(dir / "imu.csv", run.info.imu_rate_hz, &run.imu_skipped_lines);
+  if (fs::exists(dir / "imu_status.csv")) {
+    run.imu_status = read_imu_status_csv(dir / "imu_status.csv");
+    run.imu_status_from = "imu_status.csv";
+  }
   check_steps_against_imu(run);
   return run;
 }
@@ -540,6 +580,8 @@ Run read_run_from_capture(const fs::path& dir, const fs::path& log, CaptureCount
   const double rate_hz = run.info.imu_rate_hz;
   double t_prev = -INFINITY;
   const std::string where = log.filename().string();
+  ImuStatusRunner status_runner;
+  ImuStatusRun flagged;
   auto deliver = [&](const proto::imu::Reading& r) {
     if (warmup > 0) {  // the live decoder delivered these from frames before the capture
       --warmup;
@@ -557,6 +599,7 @@ Run read_run_from_capture(const fs::path& dir, const fs::path& log, CaptureCount
     t_prev = r.t_s;
     run.imu.push_back(ImuSample{r.t_s, Vec3(r.dtheta_rad[0], r.dtheta_rad[1], r.dtheta_rad[2]),
                                 Vec3(r.dv_mps[0], r.dv_mps[1], r.dv_mps[2])});
+    if (status_runner.add(r.t_s, r.status, flagged)) run.imu_status.push_back(flagged);
   };
   std::error_code ec;
   const auto size = fs::file_size(log, ec);
@@ -571,6 +614,8 @@ Run read_run_from_capture(const fs::path& dir, const fs::path& log, CaptureCount
     throw InputError(where + ": no IMU sample decoded from " +
                      std::to_string(dec.counters().frames) + " frames (" + dec.describe() +
                      "); is it the capture of this run?");
+  if (status_runner.finish(flagged)) run.imu_status.push_back(flagged);
+  run.imu_status_from = where;
   if (counters) {
     const auto& c = dec.counters();
     *counters = {c.frames, c.samples, c.bad_checksum + c.incomplete + c.malformed, c.lost,
@@ -744,8 +789,27 @@ void RunWriter::append_temperature(double t_s, double temp_c) {
   temperature_->maybe_flush();
 }
 
+void RunWriter::open_imu_status() {
+  if (!imu_status_)
+    imu_status_ = std::make_unique<File>(dir_ / "imu_status.csv", "start_s,end_s,status,samples");
+}
+
+void RunWriter::append_imu_status(const ImuStatusRun& r) {
+  if (!imu_status_) return;
+  std::string& b = imu_status_->buf;
+  append_double(b, r.start_s);
+  b.push_back(',');
+  append_double(b, r.end_s);
+  char n[48];
+  const int len = std::snprintf(n, sizeof n, ",%u,%llu\n", r.status,
+                                static_cast<unsigned long long>(r.samples));
+  b.append(n, static_cast<size_t>(len));
+  imu_status_->maybe_flush();
+}
+
 void RunWriter::flush() {
   if (capture_) capture_->flush();
+  if (imu_status_) imu_status_->flush();
   if (imu_) imu_->flush();
   if (temperature_) temperature_->flush();
   if (table_) table_->flush();
@@ -761,6 +825,7 @@ void RunWriter::close() {
   static_.reset();
   capture_.reset();
   temperature_.reset();
+  imu_status_.reset();
 }
 
 // ---------------------------------------------------------------- calibration

@@ -227,6 +227,82 @@ TEST(RunFormat, TemperatureCsvRoundTripsAndIsOptional) {
   EXPECT_TRUE(read_temperature_csv(dir / "header_only.csv").empty());
 }
 
+// GIVEN samples with status bits fed to ImuStatusRunner and a RunWriter
+// WHEN the rows are written and read back
+// THEN each run of equal non-zero bits is one row (first and last t_s, the
+//      bits, the count), zero bits end a run and write nothing, and the
+//      rows come back exactly with their line numbers
+TEST(RunFormat, ImuStatusRowsGroupRunsOfEqualFlagsAndRoundTrip) {
+  const fs::path dir = test::temp_dir("imu-status");
+  const unsigned bits[] = {0, 64, 64, 64, 0, 0, 4, 5, 5, 0, 1};
+  std::vector<ImuStatusRun> rows;
+  {
+    RunInfo info;
+    RunWriter w(dir, info);
+    w.open_imu_status();
+    ImuStatusRunner runner;
+    ImuStatusRun done;
+    for (size_t i = 0; i < std::size(bits); ++i)
+      if (runner.add(0.005 * static_cast<double>(i + 1), bits[i], done)) {
+        w.append_imu_status(done);
+        rows.push_back(done);
+      }
+    ASSERT_TRUE(runner.finish(done));  // the fault at the end is still open
+    w.append_imu_status(done);
+    rows.push_back(done);
+    EXPECT_FALSE(runner.finish(done));
+  }
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(test::read_text(dir / "imu_status.csv"),
+            "start_s,end_s,status,samples\n0.01,0.02,64,3\n0.035,0.035,4,1\n0.04,0.045,5,2\n"
+            "0.055,0.055,1,1\n");
+  const auto back = read_imu_status_csv(dir / "imu_status.csv");
+  ASSERT_EQ(back.size(), rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(back[i].start_s, rows[i].start_s);
+    EXPECT_EQ(back[i].end_s, rows[i].end_s);
+    EXPECT_EQ(back[i].status, rows[i].status);
+    EXPECT_EQ(back[i].samples, rows[i].samples);
+    EXPECT_EQ(back[i].line, i + 2);
+  }
+  EXPECT_TRUE(read_imu_status_csv(dir / "absent.csv").empty());
+  {
+    RunInfo info;
+    RunWriter w(dir / "without", info);
+    w.append_imu_status(rows[0]);  // not opened: ignored
+  }
+  EXPECT_FALSE(fs::exists(dir / "without" / "imu_status.csv"));
+}
+
+// GIVEN imu_status.csv rows that break its rules
+// THEN the reader names the line, the column and the fix
+TEST(RunFormat, BadImuStatusRowsAreNamed) {
+  const fs::path dir = test::temp_dir("imu-status-bad");
+  auto err = [&](const std::string& rows) {
+    test::write_text(dir / "imu_status.csv", "start_s,end_s,status,samples\n" + rows);
+    return test::input_error_of([&] { read_imu_status_csv(dir / "imu_status.csv"); });
+  };
+  EXPECT_NE(err("2,1,1,2\n").find("imu_status.csv:2: start_s 2 is after end_s 1"),
+            std::string::npos);
+  EXPECT_NE(err("1,2,1,2\n2,3,1,2\n").find("imu_status.csv:3: start_s 2 is not after"),
+            std::string::npos);
+  EXPECT_NE(err("1,2,0,2\n").find("imu_status.csv:2: status 0 is not an integer in 1..255"),
+            std::string::npos);
+  EXPECT_NE(err("1,2,256,2\n").find("status 256"), std::string::npos);
+  EXPECT_NE(err("1,2,1.5,2\n").find("status 1.5"), std::string::npos);
+  EXPECT_NE(err("1,2,1,0\n").find("imu_status.csv:2: samples 0 is not a positive integer"),
+            std::string::npos);
+  EXPECT_NE(err("1,2,1,1\n").find("one sample has start_s = end_s"), std::string::npos);
+  EXPECT_NE(err("1,1,1,3\n").find("one sample has start_s = end_s"), std::string::npos);
+  EXPECT_NE(err("1,2,1\n").find("imu_status.csv:2: 3 columns, expected 4 (samples is missing)"),
+            std::string::npos);
+  test::write_text(dir / "imu_status.csv", "t_s,status\n");
+  EXPECT_NE(test::input_error_of([&] {
+              read_imu_status_csv(dir / "imu_status.csv");
+            }).find("imu_status.csv:1: header"),
+            std::string::npos);
+}
+
 // GIVEN temperature.csv rows that are not temperatures in degC at increasing times
 // THEN the reader names the line and the column
 TEST(RunFormat, BadTemperatureRowsAreNamed) {

@@ -209,6 +209,97 @@ TEST(RigcalSolve, OutliersExitThreeWithLinesAndWriteNothingUnlessForced) {
     EXPECT_NEAR(c.parameters.k[i], clean.estimate.k[i], 0.1 * clean.sigma[i]) << kParamNames[i];
 }
 
+// GIVEN one step on (10, 40] s and flagged runs of samples around it
+// THEN only the unfit bits that reach into the step are named: a sample at
+//      t_s covers (t_s - period, t_s], so one ending at 10 s is before it
+//      and one at 40 s is in it; temperature and clock bits never are
+TEST(UnfitImuSamples, OnlyUnfitFlagsInsideAStepAreNamed) {
+  rig::Run run;
+  run.info.imu_rate_hz = 100;
+  run.steps = {StepWindow{1, 10.0, 20.0, 30.0, 40.0}};
+  run.imu_status_from = "imu_status.csv";
+  run.imu_status = {{5.0, 10.0, 64, 501, 2},    // warm-up up to the step's start
+                    {12.0, 12.5, 48, 51, 3},    // temperature, clock: not unfit
+                    {20.0, 20.1, 4, 11, 4},     // saturated in the turn
+                    {40.0, 40.0, 2, 1, 5},      // accelerometer fault, the last sample
+                    {40.01, 41.0, 1, 100, 6}};  // after the step
+  const auto unfit = find_unfit_imu_samples(run);
+  ASSERT_EQ(unfit.size(), 2u);
+  EXPECT_EQ(unfit[0],
+            "imu_status.csv:4: the IMU flagged 11 sample(s) gyro saturated at 20.000-20.100 s, "
+            "in step 1 (10.000-40.000 s): data the IMU itself marks unfit");
+  EXPECT_NE(unfit[1].find("imu_status.csv:5: the IMU flagged 1 sample(s) accelerometer fault at "
+                          "40.000 s, in step 1"),
+            std::string::npos)
+      << unfit[1];
+  run.steps.push_back(StepWindow{2, 40.0, 50.0, 60.0, 70.0});  // aligns on step 1's dwell
+  run.imu_status = {{35.0, 45.0, 8, 1001, 2}};
+  const auto both = find_unfit_imu_samples(run);
+  ASSERT_EQ(both.size(), 1u);
+  EXPECT_NE(both[0].find("accelerometer saturated at 35.000-45.000 s, in steps 1-2 "
+                         "(10.000-70.000 s)"),
+            std::string::npos)
+      << both[0];
+  run.imu_status = {{12.0, 12.5, 0x53, 51, 0}};  // both faults, temperature, warm-up
+  run.imu_status_from = "bus.log";
+  const auto cap = find_unfit_imu_samples(run);
+  ASSERT_EQ(cap.size(), 1u);
+  EXPECT_NE(cap[0].find("bus.log: the IMU flagged 51 sample(s) gyro fault, accelerometer fault, "
+                        "warm-up at 12.000-12.500 s"),
+            std::string::npos)
+      << cap[0];
+}
+
+// GIVEN the honest run with imu_status.csv: the temperature bit in step 2's
+//       dwell and a gyro fault in step 6's dwell (step 7's alignment)
+// WHEN solved
+// THEN rigcal names the fault by its line, exits 3 and writes nothing;
+//      forced, it writes the calibration marked forced and lists it
+TEST(RigcalSolve, SamplesTheImuFlagsUnfitExitThreeUnlessForced) {
+  const rig::Run run = noisy_paper_run();
+  const fs::path dir = write_run(run, "solve-unfit");
+  const auto t = [&](size_t i) { return run.imu[i].t_s; };
+  const size_t fault = mid_dwell_index(run, 5), temp = mid_dwell_index(run, 1);
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "start_s,end_s,status,samples\n"
+                "%.17g,%.17g,16,1\n"  // temperature out of range: not unfit
+                "%.17g,%.17g,1,3\n",  // gyro fault in step 6's dwell
+                t(temp), t(temp), t(fault), t(fault + 2));
+  test::write_text(dir / "imu_status.csv", text);
+  const rig::Run back = read_run(dir);
+  ASSERT_EQ(back.imu_status.size(), 2u);
+  const auto unfit = find_unfit_imu_samples(back);
+  ASSERT_EQ(unfit.size(), 1u);
+  EXPECT_NE(unfit[0].find("imu_status.csv:3: the IMU flagged 3 sample(s) gyro fault at "),
+            std::string::npos)
+      << unfit[0];
+  // Step 7 aligns on step 6's dwell: both hold the samples.
+  EXPECT_NE(unfit[0].find("in steps 6-7 ("), std::string::npos) << unfit[0];
+
+  const fs::path cal = dir / "c.json";
+  int rc = -1;
+  std::string out = rigcal("solve -q " + dir.string() + " -o " + cal.string(), rc);
+  EXPECT_EQ(rc, 3) << out;
+  EXPECT_NE(out.find("imu_status.csv:3: the IMU flagged 3 sample(s) gyro fault"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("--force"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(cal));
+  out = rigcal("solve -q --force " + dir.string() + " -o " + cal.string(), rc);
+  EXPECT_EQ(rc, 0) << out;
+  const Calibration c = read_calibration(cal);
+  EXPECT_TRUE(c.forced);
+  EXPECT_NE(c.reason.find("1 run(s) of IMU samples flagged unfit, used as recorded"),
+            std::string::npos)
+      << c.reason;
+  const auto j = nlohmann::json::parse(test::read_text(cal));
+  ASSERT_EQ(j["unfit_imu_samples"].size(), 1u) << j;
+
+  // Without imu_status.csv (an older recorder): nothing is known, nothing refused.
+  fs::remove(dir / "imu_status.csv");
+  EXPECT_TRUE(find_unfit_imu_samples(read_run(dir)).empty());
+}
+
 TEST(RigcalSolve, NotConvergedExitsThree) {
   const fs::path dir = write_run(noisy_paper_run(), "solve-iter");
   int rc = -1;

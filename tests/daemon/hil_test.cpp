@@ -322,6 +322,89 @@ TEST(Hil, ATableInPositionWhileTheImuStillTurnsAborts) {
   std::printf("HIL IMU turning after in-position: %s\n", oc.value("reason", "").c_str());
 }
 
+// GIVEN an emulated IMU that flags warm-up for its first 600 s and a gyro
+//       fault for 100 s in the middle of the run (rigsim serve --imu-status)
+// WHEN rigctl starts a run during the warm-up, and again after it
+// THEN the first start is refused (imu_not_ready, naming warm-up); the run
+//      records the fault in imu_status.csv (one row, every flagged sample),
+//      rigd warns while it comes, and the end-of-run solve is rejected
+//      naming the row, with no calibration.json; `rigcal solve` exits 3,
+//      and with --force writes the calibration marked forced
+TEST(Hil, SamplesTheImuFlagsFaultyAreRecordedAndRefuseTheCalibration) {
+  RigFixture rig("hil-imu-status");
+  constexpr double kWarmupEndS = 600, kFaultFromS = 1800, kFaultToS = 1900;
+  char warmup[64], fault[64];
+  std::snprintf(warmup, sizeof warmup, "64@0:%g", kWarmupEndS);
+  std::snprintf(fault, sizeof fault, "1@%g:%g", kFaultFromS, kFaultToS);
+  rig.start_emulator({"--imu-status", warmup, "--imu-status", fault});
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  const auto imu_status = [](const json& s) {
+    return s["rig"]["imu"].is_object() ? s["rig"]["imu"].value("status", -1) : -1;
+  };
+  ASSERT_TRUE(rig.wait_status([&](const json& s) { return imu_status(s) == 64; }, 5s));
+  auto [rc, out] = rig.rigctl({"start"});
+  EXPECT_NE(rc, 0) << out;
+  EXPECT_NE(out.find("warm-up"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(rig.runs()) && !fs::is_empty(rig.runs())) << "a run was started";
+  ASSERT_TRUE(rig.wait_status([&](const json& s) { return imu_status(s) == 0; }, 30s));
+  std::tie(rc, out) = rig.rigctl({"start"});
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rig.rigctl({"watch"}, 120s);
+  const fs::path dir = rig.runs() / newest_run_id(rig.runs());
+  const json oc = final_outcome(dir);
+  EXPECT_EQ(oc.value("state", ""), "completed") << oc;
+  EXPECT_EQ(oc.value("solve", ""), "rejected") << oc;
+  const std::string problems = oc.value("solve_problems", json::array()).dump();
+  EXPECT_NE(problems.find("unfit: imu_status.csv:2: the IMU flagged"), std::string::npos)
+      << problems;
+  EXPECT_NE(problems.find("gyro fault"), std::string::npos) << problems;
+  EXPECT_FALSE(fs::exists(dir / "calibration.json"));
+  const rig::Run rec = read_run(dir);
+  ASSERT_EQ(rec.imu_status.size(), 1u);
+  const ImuStatusRun& f = rec.imu_status[0];
+  EXPECT_EQ(f.status, 1u);
+  const double n = (kFaultToS - kFaultFromS) * rig.imu_rate_hz;
+  EXPECT_NEAR(static_cast<double>(f.samples), n, 1.0);
+  EXPECT_NEAR(f.start_s, kFaultFromS, 1.5 / rig.imu_rate_hz);
+  EXPECT_NEAR(f.end_s, kFaultToS, 1.5 / rig.imu_rate_hz);
+  EXPECT_NEAR(oc["stream"].value("unfit", 0.0), n, 1.0) << oc["stream"];
+  EXPECT_NE(rig.rigd->output().find("the IMU flagged"), std::string::npos);
+  std::tie(rc, out) =
+      run({bin("rigcal"), "solve", dir.string(), "-q", "-o", (rig.dir / "c.json").string()},
+          rig.dir, 120s);
+  EXPECT_EQ(rc, 3) << out;
+  std::tie(rc, out) = run(
+      {bin("rigcal"), "solve", dir.string(), "-q", "--force", "-o", (rig.dir / "c.json").string()},
+      rig.dir, 120s);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_TRUE(read_calibration(rig.dir / "c.json").forced);
+  std::printf("HIL IMU status: %s\n", problems.c_str());
+}
+
+// GIVEN an IMU at 100 Hz and rigd configured for 110 Hz
+// WHEN a run starts
+// THEN the preflight aborts it naming the rate it counted, exactly 100
+//      (the count and the sensor time are read as one pair; read apart, a
+//      burst of samples between them once made a 50-Hz IMU count 55.5)
+TEST(Hil, APreflightCountsTheImuRateExactly) {
+  RigFixture rig("hil-imu-rate");
+  rig.start_emulator();
+  rig.imu_rate_hz = 110;  // rigd's [rig] imu_rate_hz only
+  rig.start_rigd();
+  ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
+  auto [rc, out] = rig.rigctl({"start"});
+  ASSERT_EQ(rc, 0) << out;
+  std::tie(rc, out) = rig.rigctl({"watch"}, 60s);
+  EXPECT_NE(rc, 0) << out;
+  const json oc = final_outcome(rig.runs() / newest_run_id(rig.runs()));
+  EXPECT_EQ(oc.value("state", ""), "aborted") << oc;
+  EXPECT_EQ(oc.value("reason", ""),
+            "preflight: IMU delivers 100 samples per sensor second, expected 110 Hz (check [rig] "
+            "imu_rate_hz and the IMU)")
+      << oc;
+}
+
 // GIVEN a run in its 6th step
 // WHEN rigctl aborts it
 // THEN watch exits non-zero, the run is marked aborted with the data kept
@@ -746,11 +829,12 @@ TEST(Hil, ResidentMemoryStaysFlatOverALongRun) {
 // WHEN the 16-step plan runs and rigcal solves the run again from bus.log
 // THEN bus.log is a candump -L log, run.json names it with its tick
 //      offset, and every parameter and sigma of the replay's calibration
-//      equals the live run's bit for bit
+//      equals the live run's bit for bit, and so do the IMU's status flags
+//      (here the temperature bit, which is recorded, not refused)
 TEST(Hil, CaptureReplayGivesTheLiveCalibrationBitForBit) {
   RigFixture rig("hil-capture");
   rig.storage_extra = "capture = true\n";
-  rig.start_emulator();
+  rig.start_emulator({"--imu-status", "16@1000:1100", "--imu-status", "48@1100:1100.5"});
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
   auto [rc, out] = rig.rigctl({"start"});
@@ -772,6 +856,12 @@ TEST(Hil, CaptureReplayGivesTheLiveCalibrationBitForBit) {
   std::printf("HIL capture: bus.log %ju bytes\n",
               static_cast<uintmax_t>(fs::file_size(dir / "bus.log")));
   expect_capture_replays_bit_for_bit(rig, dir);
+  const rig::Run rec = read_run(dir);
+  ASSERT_EQ(rec.imu_status.size(), 2u);
+  EXPECT_EQ(rec.imu_status[0].status, 16u);
+  EXPECT_NEAR(static_cast<double>(rec.imu_status[0].samples), 100 * rig.imu_rate_hz, 1.0);
+  EXPECT_EQ(rec.imu_status[1].status, 48u);
+  EXPECT_NEAR(static_cast<double>(rec.imu_status[1].samples), 0.5 * rig.imu_rate_hz, 1.0);
 }
 
 // GIVEN the emulator sending the IMU in the ACME layout (Motorola 16-bit

@@ -90,6 +90,18 @@ inline void expect_capture_replays_bit_for_bit(RigFixture& rig, const fs::path& 
     EXPECT_EQ(live.parameters.k[i], again.parameters.k[i]) << kParamNames[i];
     EXPECT_EQ(live.sigma[i], again.sigma[i]) << kParamNames[i];
   }
+  // The status flags: imu_status.csv as rigd wrote it = those of the capture.
+  const rig::Run recorded = read_run(dir);
+  const rig::Run decoded = read_run_from_capture(dir, dir / "bus.log");
+  EXPECT_EQ(recorded.imu_status_from, "imu_status.csv");
+  EXPECT_EQ(decoded.imu_status_from, "bus.log");
+  ASSERT_EQ(recorded.imu_status.size(), decoded.imu_status.size());
+  for (size_t i = 0; i < recorded.imu_status.size(); ++i) {
+    EXPECT_EQ(recorded.imu_status[i].start_s, decoded.imu_status[i].start_s) << i;
+    EXPECT_EQ(recorded.imu_status[i].end_s, decoded.imu_status[i].end_s) << i;
+    EXPECT_EQ(recorded.imu_status[i].status, decoded.imu_status[i].status) << i;
+    EXPECT_EQ(recorded.imu_status[i].samples, decoded.imu_status[i].samples) << i;
+  }
 }
 
 }  // namespace rig::daemon::test

@@ -1,8 +1,8 @@
 // libFuzzer harness: rig-run/1 run directories (proto/rig-run-format.md)
 // read with rig::read_run. The input holds the files separated by lines
 // "%%": run.json, steps.csv, table.csv, imu.csv, temperature.csv,
-// static.csv (a missing part is a missing file; temperature.csv is read on
-// its own). Bad input must come back as
+// static.csv, imu_status.csv (a missing part is a missing file;
+// temperature.csv and imu_status.csv are also read on their own). Bad input must come back as
 // rig::InputError; any other exception escapes and is a finding.
 #include <cmath>
 #include <cstdint>
@@ -14,8 +14,8 @@
 #include "rig/proto/run_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const char* const kFiles[] = {"run.json", "steps.csv",       "table.csv",
-                                       "imu.csv",  "temperature.csv", "static.csv"};
+  static const char* const kFiles[] = {"run.json",        "steps.csv",  "table.csv",     "imu.csv",
+                                       "temperature.csv", "static.csv", "imu_status.csv"};
   const auto dir = rig::fuzz::temp_dir() / "run";
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -39,6 +39,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       for (size_t i = 0; i < temps.size(); ++i) {
         FUZZ_CHECK(std::isfinite(temps[i].t_s) && std::isfinite(temps[i].temp_c));
         FUZZ_CHECK(i == 0 || temps[i].t_s > temps[i - 1].t_s);
+      }
+    } catch (const rig::InputError& e) {
+      FUZZ_CHECK(*e.what() != '\0');
+    }
+  }
+  if (std::filesystem::exists(dir / "imu_status.csv")) {
+    try {
+      const auto rows = rig::read_imu_status_csv(dir / "imu_status.csv");
+      for (size_t i = 0; i < rows.size(); ++i) {
+        const rig::ImuStatusRun& r = rows[i];
+        FUZZ_CHECK(r.start_s <= r.end_s && r.status >= 1 && r.status <= 255 && r.samples >= 1);
+        FUZZ_CHECK((r.samples == 1) == (r.start_s == r.end_s));
+        FUZZ_CHECK(i == 0 || r.start_s > rows[i - 1].end_s);
       }
     } catch (const rig::InputError& e) {
       FUZZ_CHECK(*e.what() != '\0');

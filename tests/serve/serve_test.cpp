@@ -362,11 +362,16 @@ TEST(RigsimServe, ALapsedWatchdogStopsTheAxes) {
 
 TEST(RigsimServe, BadArgumentsExitTwoWithAClearMessage) {
   // A transport it cannot open; an IMU latency out of range, or without a
-  // paced clock: exit 2 and a message that names it or the fix.
+  // paced clock; IMU status windows it cannot read: exit 2 and a message
+  // that names it or the fix.
   for (const auto& [args, says] :
        {std::pair{"--imu bogus:x --time-scale 100", "bogus"},
         std::pair{"--imu-latency-s -1 --time-scale 100", "must be in [0, 60]"},
-        std::pair{"--imu-latency-s 2 --time-scale 0", "give --time-scale > 0"}}) {
+        std::pair{"--imu-latency-s 2 --time-scale 0", "give --time-scale > 0"},
+        std::pair{"--imu-status 64", "not BITS@FROM:TO; give BITS@FROM:TO, e.g. 64@0:5"},
+        std::pair{"--imu-status 0@1:2", "BITS must be an integer in 1..255"},
+        std::pair{"--imu-status 1@x:2", "FROM \"x\" is not a number"},
+        std::pair{"--imu-status 1@3:2", "needs 0 <= FROM < TO"}}) {
     const std::string cmd = kRigsim + " serve " + args + " --duration-s 1 2>&1";
     FILE* p = ::popen(cmd.c_str(), "r");
     ASSERT_NE(p, nullptr);

@@ -64,7 +64,9 @@ void ImuPublisher::run() {
         max_lag_ = max_lag;
       }
     }
-    const ImuIncrement inc = producer_(t);
+    ImuIncrement inc = producer_(t);
+    for (const auto& w : opt_.status_windows)
+      if (inc.t_s > w.from_s && inc.t_s <= w.to_s) inc.status |= static_cast<uint8_t>(w.bits);
     if (encoder) {
       imu::DbcSampleIn in;
       in.t_s = inc.t_s;

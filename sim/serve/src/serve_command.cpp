@@ -3,11 +3,13 @@
 #include <csignal>
 #include <cstdio>
 #include <optional>
+#include <string_view>
 #include <thread>
 
 #include "rig/base/cli_util.h"
 #include "rig/base/units.h"
 #include "rig/drivers/turntable_registry.h"
+#include "rig/proto/csv.h"
 #include "rig/proto/imu_dbc_encoder.h"
 #include "rig/proto/imu_decoder.h"
 #include "rig/proto/run_format.h"
@@ -49,10 +51,39 @@ struct ServeArgs {
   std::string truth_out;
   double duration_s = 0.0;
   std::vector<std::string> turntable_faults;  ///< --turntable-fault: canopen_serve.h, scpi_serve.h
+  std::vector<std::string> imu_status;        ///< --imu-status BITS@FROM:TO
   std::string gpio;        ///< rig-gpio/1 listen address ("" = no GPIO lines served)
   std::string status_out;  ///< the table's state, rewritten every kStatusEvery ("" = none)
 };
 constexpr auto kStatusEvery = std::chrono::milliseconds(20);  // wall
+
+/// --imu-status BITS@FROM:TO: the status bits (1..255, proto/imu-can.md)
+/// on the samples in (FROM, TO] simulated seconds.
+PublisherOptions::StatusWindow parse_imu_status(const std::string& text) {
+  const std::string fix =
+      "; give BITS@FROM:TO, e.g. 64@0:5 (warm-up for the first 5 s) or 1@300:301 (a gyro fault)";
+  const size_t at = text.find('@'), colon = text.find(':', at == std::string::npos ? 0 : at);
+  if (at == std::string::npos || colon == std::string::npos)
+    throw InputError("--imu-status \"" + text + "\": not BITS@FROM:TO" + fix);
+  const auto number = [&](std::string_view f, const char* what) {
+    double v = 0;
+    if (!parse_finite_double(f, v))
+      throw InputError("--imu-status \"" + text + "\": " + what + " \"" + std::string(f) +
+                       "\" is not a number" + fix);
+    return v;
+  };
+  const std::string_view t(text);
+  const double bits = number(t.substr(0, at), "BITS");
+  PublisherOptions::StatusWindow w;
+  w.from_s = number(t.substr(at + 1, colon - at - 1), "FROM");
+  w.to_s = number(t.substr(colon + 1), "TO");
+  if (!(bits >= 1 && bits <= 255 && bits == std::floor(bits)))
+    throw InputError("--imu-status \"" + text + "\": BITS must be an integer in 1..255" + fix);
+  if (!(w.from_s >= 0 && w.from_s < w.to_s))
+    throw InputError("--imu-status \"" + text + "\": needs 0 <= FROM < TO (s)" + fix);
+  w.bits = static_cast<unsigned>(bits);
+  return w;
+}
 
 int run_serve(const ServeArgs& a) {
   // Handlers first: a SIGTERM during start-up is a clean stop too.
@@ -73,6 +104,8 @@ int run_serve(const ServeArgs& a) {
     throw InputError("--imu-latency-s must be in [0, 60] simulated seconds");
   if (a.imu_latency_s > 0 && a.time_scale == 0)
     throw InputError("--imu-latency-s needs a paced clock: give --time-scale > 0");
+  std::vector<PublisherOptions::StatusWindow> status_windows;
+  for (const auto& w : a.imu_status) status_windows.push_back(parse_imu_status(w));
   Scenario s = load_scenario(a.scenario);
   if (a.imu_rate_hz) s.imu_rate_hz = *a.imu_rate_hz;
   if (a.latitude_deg) s.site.latitude_rad = *a.latitude_deg * kDeg;
@@ -111,6 +144,7 @@ int run_serve(const ServeArgs& a) {
   }
   po.time_scale = a.time_scale;
   po.latency_s = a.imu_latency_s;
+  po.status_windows = status_windows;
   po.pacer = &pacer;
   po.temperature_warmup_c = 2.0;  // 25 degC at power-on, 27 degC warm (sim/README.md)
   if (a.duration_s > 0)
@@ -218,6 +252,10 @@ ServeCommand add_serve_command(CLI::App& app) {
                   "send each IMU sample this much simulated time after the instant it measures "
                   "(an IMU whose data arrive late against the turntable's answers; paced only)")
       ->capture_default_str();
+  sub->add_option("--imu-status", args->imu_status,
+                  "BITS@FROM:TO: the IMU sets these status bits (proto/imu-can.md: 1 gyro fault, "
+                  "2 accelerometer fault, 64 warm-up, ...) on its samples in (FROM, TO] "
+                  "simulated seconds (repeatable)");
   sub->add_option("--imu-rate,--imu-rate-hz", args->imu_rate_hz,
                   "IMU sample rate (Hz, 50..2000), overriding the scenario's");
   sub->add_option("--latitude,--latitude-deg", args->latitude_deg,

@@ -1,5 +1,6 @@
 // Is a run, and the calibration solved from it, fit to use? Outlier IMU
-// samples (calib/README.md "Quality checks") and the solver's gate: not
+// samples, samples the IMU flagged unfit (calib/README.md "Quality
+// checks") and the solver's gate: not
 // converged, outliers, or a noise-model factor above kMaxNoiseModelFactor.
 // `rigcal solve` refuses such a result (exit 3) unless forced; rigd should
 // apply the same checks.
@@ -50,6 +51,13 @@ std::vector<std::string> describe_outliers(const Run& run, const std::vector<Imu
 /// Replaces each outlier's increments by its nearest good neighbours' mean
 /// rate times its interval (what `--force` solves with).
 void replace_imu_outliers(Run& run, const std::vector<ImuOutlier>& outliers);
+
+/// The IMU's own verdict: each imu_status.csv row (or capture run) of
+/// samples flagged unfit (proto::imu::kStatusUnfit: a fault, a clipped
+/// increment, warm-up) that overlaps a step, from its alignment to the end
+/// of its dwell, described as "imu_status.csv:LINE: ...". A run with such
+/// samples is not calibrated without --force (which uses them as recorded).
+std::vector<std::string> find_unfit_imu_samples(const Run& run);
 
 /// Above this noise-model factor the systematic result is refused: the
 /// white-noise model does not explain the Y2 residuals by far (a disturbed

@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "rig/calib/dwell_fit.h"
@@ -76,15 +77,19 @@ class LatencyHistogram {
 };
 
 struct StreamHealth {
-  uint64_t samples = 0;     ///< delivered since the stream started
-  uint64_t gaps = 0;        ///< sensor-time gaps (> 1.5 nominal periods) + samples lost on the wire
-  uint64_t lost = 0;        ///< decoder: samples never received
-  uint64_t bad = 0;         ///< decoder: bad checksum / incomplete / malformed
-  double rate_hz = 0;       ///< samples per sensor second over the last window
-  double wall_rate_hz = 0;  ///< samples per wall second over the last window
-  double time_scale = 0;    ///< sensor seconds per wall second over the last window
-  double last_t_s = kNaN;   ///< sensor time of the newest sample (s)
-  double since_last_s = 0;  ///< wall time since it arrived (s)
+  uint64_t samples = 0;  ///< delivered since the stream started
+  uint64_t gaps = 0;     ///< sensor-time gaps (> 1.5 nominal periods) + samples lost on the wire
+  uint64_t lost = 0;     ///< decoder: samples never received
+  uint64_t bad = 0;      ///< decoder: bad checksum / incomplete / malformed
+  unsigned status = 0;   ///< the newest sample's status bits (proto::imu::StatusBit)
+  uint64_t unfit = 0;    ///< delivered samples flagged unfit (proto::imu::kStatusUnfit)
+  uint64_t faulted = 0;  ///< of them, flagged a fault or warm-up (kStatusFaulted)
+  unsigned faulted_bits = 0;  ///< the kStatusFaulted bits seen since the stream started
+  double rate_hz = 0;         ///< samples per sensor second over the last window
+  double wall_rate_hz = 0;    ///< samples per wall second over the last window
+  double time_scale = 0;      ///< sensor seconds per wall second over the last window
+  double last_t_s = kNaN;     ///< sensor time of the newest sample (s)
+  double since_last_s = 0;    ///< wall time since it arrived (s)
   double latency_p50_us = 0;  ///< receive-to-update latency (us)
   double latency_p99_us = 0;
   double latency_max_us = 0;
@@ -162,6 +167,10 @@ class ImuStream final : private drivers::FrameTap {
   double time_scale() const { return time_scale_.load(std::memory_order_relaxed); }
   /// Sensor time of the newest sample (s); NaN before the first.
   double last_t() const { return last_t_.load(std::memory_order_acquire); }
+  /// The samples delivered so far and the sensor time of the newest (NaN
+  /// before the first), as one pair: a rate from two of them counts exactly
+  /// the samples with t in (t0, t1], however fast they come in.
+  std::pair<uint64_t, double> count_at() const;
   /// Sensor time of the newest sample up to last_t() whose rate says the IMU
   /// still turns (RestLevel, learnt from the run's alignment and dwell
   /// windows); -inf when none since the run began or before the level is known.
@@ -225,6 +234,7 @@ class ImuStream final : private drivers::FrameTap {
   bool capturing_ = false;  ///< the run has a bus.log: imu.csv takes the captured samples only
   LiveStep step_;
   RestLevel rest_;
+  ImuStatusRunner status_runner_;                 ///< imu_status.csv rows of the recording
   double rest_from_s_ = kNaN, rest_to_s_ = kNaN;  ///< set_rest_window()
   bool aligned_ = false;
   Vec3 sum_dtheta_ = Vec3::Zero(), sum_dv_ = Vec3::Zero();
@@ -243,6 +253,9 @@ class ImuStream final : private drivers::FrameTap {
   std::atomic<uint64_t> samples_{0}, gaps_{0};
   std::atomic<double> rate_hz_meas_{0}, wall_rate_hz_{0}, time_scale_{0}, last_t_{kNaN};
   std::atomic<double> turning_t_{-std::numeric_limits<double>::infinity()}, turning_rate_{0};
+  std::atomic<uint64_t> count_seq_{0};  ///< odd while samples_ and last_t_ change
+  std::atomic<unsigned> status_{0}, faulted_bits_{0};
+  std::atomic<uint64_t> unfit_{0}, faulted_{0};
   std::atomic<int64_t> last_rx_ns_{0};
   std::atomic<int> live_step_{0}, dwell_n_{0};
   std::atomic<bool> navigating_{false};

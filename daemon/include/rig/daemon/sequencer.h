@@ -131,6 +131,10 @@ class Sequencer : public std::enable_shared_from_this<Sequencer> {
   double align_start_ = kNaN, rotate_start_ = kNaN, rotate_end_ = kNaN, static_start_ = kNaN;
   double run_t0_ = kNaN;
   uint64_t preflight_samples0_ = 0, preflight_gaps0_ = 0;
+  double preflight_t0_ = kNaN;  ///< the newest sample's time when preflight_samples0_ was read
+  uint64_t faulted0_ = 0, faulted_logged_ = 0;  ///< StreamHealth::faulted at the start, last logged
+  uint64_t unfit0_ = 0;                         ///< StreamHealth::unfit at the start
+  std::chrono::steady_clock::time_point faulted_logged_at_{};
   std::chrono::steady_clock::time_point preflight_wall0_{}, wall0_{};
   int pending_cmds_ = 0;
   uint64_t cmd_gen_ = 0;

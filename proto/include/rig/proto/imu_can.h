@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <string>
 
 #include "rig/proto/can_frame.h"
 
@@ -48,6 +49,19 @@ enum StatusBit : uint8_t {
   kClockUnsynced = 1u << 5,     ///< IMU clock not disciplined
   kWarmUp = 1u << 6,            ///< start-up settling; data not for navigation
 };
+
+/// The bits that make a sample unfit for navigation, so for a calibration
+/// (a fault, a clipped increment, warm-up). The temperature and clock bits
+/// are the IMU's own conditions, not a verdict on the sample.
+inline constexpr unsigned kStatusUnfit =
+    kGyroFault | kAccelFault | kGyroSaturated | kAccelSaturated | kWarmUp;
+
+/// Of them, those no motion explains: a fault or warm-up (rigd refuses to
+/// start a run on them and warns while they come).
+inline constexpr unsigned kStatusFaulted = kGyroFault | kAccelFault | kWarmUp;
+
+/// "gyro fault, accelerometer saturated" (bit 7: "reserved bit 7").
+std::string status_text(unsigned bits);
 
 /// One sample as it is on the wire (integers, LSBs above).
 struct WireSample {

@@ -3,6 +3,8 @@
 // (a copy of the shared spec); follow it to the letter.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -73,6 +75,47 @@ struct TemperatureSample {
   double temp_c;  ///< degC
 };
 
+/// One imu_status.csv row (optional file): consecutive IMU samples that
+/// carried the same non-zero status bits (proto::imu::StatusBit, the
+/// IMU's own flags: fault, saturated, warm-up, ...).
+struct ImuStatusRun {
+  double start_s = 0, end_s = 0;  ///< t_s of the first and the last sample (s)
+  unsigned status = 0;            ///< the bits, 1..255
+  uint64_t samples = 0;           ///< how many samples
+  size_t line = 0;                ///< its imu_status.csv line (0: decoded from a capture)
+};
+
+/// Groups IMU samples, fed in time order, into ImuStatusRuns (no
+/// allocation: the real-time path and the capture reader share it).
+class ImuStatusRunner {
+ public:
+  /// The sample at t_s with its status bits; true when it ended a run,
+  /// which is then in `done`.
+  bool add(double t_s, unsigned status, ImuStatusRun& done) {
+    if (open_ && status == cur_.status) {
+      cur_.end_s = t_s;
+      ++cur_.samples;
+      return false;
+    }
+    const bool ended = open_;
+    if (ended) done = cur_;
+    open_ = status != 0;
+    if (open_) cur_ = ImuStatusRun{t_s, t_s, status, 1, 0};
+    return ended;
+  }
+  /// The run still open at the end of the data, if any (then cleared).
+  bool finish(ImuStatusRun& done) {
+    if (!open_) return false;
+    done = cur_;
+    open_ = false;
+    return true;
+  }
+
+ private:
+  ImuStatusRun cur_;
+  bool open_ = false;
+};
+
 struct Run {
   std::filesystem::path dir;
   RunInfo info;
@@ -83,6 +126,11 @@ struct Run {
   std::vector<StaticWindow> static_windows;
   /// One entry per blank line of imu.csv: the index of the sample after it.
   std::vector<size_t> imu_skipped_lines;
+  /// The IMU's status flags: imu_status.csv, or decoded from the capture
+  /// (read_run_from_capture). Empty when no sample was flagged or the
+  /// recorder wrote no imu_status.csv (imu_status_from is then empty).
+  std::vector<ImuStatusRun> imu_status;
+  std::string imu_status_from;  ///< "imu_status.csv", the capture's file name, or ""
 
   /// imu.csv line number of sample `index` (the header is line 1).
   size_t imu_line(size_t index) const {
@@ -127,6 +175,11 @@ std::vector<StaticWindow> read_static_csv(const std::filesystem::path& file);
 std::vector<TemperatureSample> read_temperature_csv(const std::filesystem::path& file);
 /// The temperatures temperature.csv may hold (degC): an IMU's operating range and more.
 inline constexpr double kTemperatureRangeC[2] = {-100.0, 200.0};
+/// imu_status.csv (optional; an empty list when the file is absent or has
+/// only its header). Throws InputError naming file:line for a bad row, a
+/// status outside 1..255, a sample count that is not a positive integer or
+/// does not fit the span, or runs out of time order.
+std::vector<ImuStatusRun> read_imu_status_csv(const std::filesystem::path& file);
 
 /// Unwraps table angles in place: a jump of more than 180 deg between two
 /// readings is taken as a wrap of the [0, 360) range.
@@ -161,6 +214,10 @@ class RunWriter {
   /// recording starts. Without it append_temperature() does nothing.
   void open_temperature();
   void append_temperature(double t_s, double temp_c);
+  /// Creates imu_status.csv (header only until a flagged sample comes);
+  /// call before recording starts. Without it append_imu_status() does nothing.
+  void open_imu_status();
+  void append_imu_status(const ImuStatusRun& r);
   void flush();
   void close();
   const std::filesystem::path& dir() const { return dir_; }
@@ -168,7 +225,7 @@ class RunWriter {
  private:
   struct File;
   std::filesystem::path dir_;
-  std::unique_ptr<File> imu_, table_, steps_, static_, capture_, temperature_;
+  std::unique_ptr<File> imu_, table_, steps_, static_, capture_, temperature_, imu_status_;
   RunInfo info_;
   bool write_gravity_, write_earth_rate_;
 };

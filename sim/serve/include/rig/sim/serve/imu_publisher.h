@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include "rig/drivers/can_transport.h"
 #include "rig/proto/imu_dbc.h"
@@ -41,6 +42,13 @@ struct PublisherOptions {
   /// measures (paced only): an IMU whose data reach the bus late against
   /// the turntable's answers (s, >= 0).
   double latency_s = 0.0;
+  /// Status bits (proto::imu::StatusBit) the IMU sets on every sample
+  /// whose t_s lies in (from_s, to_s]: a fault, warm-up, ... on demand.
+  struct StatusWindow {
+    unsigned bits = 0;
+    double from_s = 0, to_s = 0;
+  };
+  std::vector<StatusWindow> status_windows;
   uint64_t max_samples = 0;  ///< stop after this many (0 = until stop())
   /// Shared simulated clock (already started); null: the publisher paces
   /// itself with Pacer(time_scale) anchored at t0_s when its thread starts.
