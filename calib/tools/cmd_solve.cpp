@@ -72,6 +72,15 @@ int cmd_solve(const SolveArgs& a) {
                  run.steps.size(), t_parse);
   std::vector<std::string> problems;
   nlohmann::json extra = nlohmann::json::object();
+  // The checks of the data: each lists what it found and what --force does
+  // with it; without --force any finding refuses the run, all named.
+  std::vector<std::string> refused;
+  const auto found = [&](const std::string& what, const std::string& forced_as) {
+    if (a.force)
+      problems.push_back(what + ", " + forced_as);
+    else
+      refused.push_back(what + " (--force solves with them " + forced_as + ")");
+  };
   const std::vector<rig::ImuOutlier> outliers = rig::find_imu_outliers(run);
   if (!outliers.empty()) {
     nlohmann::json listed = nlohmann::json::array();
@@ -82,32 +91,25 @@ int cmd_solve(const SolveArgs& a) {
     if (outliers.size() > rig::kOutliersListed)
       std::fprintf(stderr, "rigcal: ... and %zu more outliers\n",
                    outliers.size() - rig::kOutliersListed);
-    const std::string what = std::to_string(outliers.size()) + " outlier IMU sample(s)";
-    if (!a.force) {
-      std::fprintf(stderr,
-                   "rigcal: error: %s in %s; no calibration solved or written. Record the run "
-                   "again, or give --force to solve with them replaced by their neighbours' "
-                   "mean\n",
-                   what.c_str(), a.run_dir.c_str());
-      return rig::kExitRejected;
-    }
-    rig::replace_imu_outliers(run, outliers);
-    problems.push_back(what + ", replaced by their neighbours' mean");
+    found(std::to_string(outliers.size()) + " outlier IMU sample(s)",
+          "replaced by their neighbours' mean");
+    if (a.force) rig::replace_imu_outliers(run, outliers);
     extra["outliers"] = listed;
   }
   if (const auto unfit = rig::find_unfit_imu_samples(run); !unfit.empty()) {
     for (const std::string& d : unfit) std::fprintf(stderr, "rigcal: unfit: %s\n", d.c_str());
-    const std::string what = std::to_string(unfit.size()) + " run(s) of IMU samples flagged unfit";
-    if (!a.force) {
-      std::fprintf(stderr,
-                   "rigcal: error: %s in %s (the IMU's status bits); no calibration solved or "
-                   "written. Record the run again, or give --force to solve with them as "
-                   "recorded\n",
-                   what.c_str(), a.run_dir.c_str());
-      return rig::kExitRejected;
-    }
-    problems.push_back(what + ", used as recorded");
+    found(std::to_string(unfit.size()) + " run(s) of IMU samples flagged unfit",
+          "used as recorded");
     extra["unfit_imu_samples"] = unfit;
+  }
+  if (!refused.empty()) {
+    std::string what;
+    for (const auto& r : refused) what += (what.empty() ? "" : "; ") + r;
+    std::fprintf(stderr,
+                 "rigcal: error: %s in %s; no calibration solved or written. Record the run "
+                 "again, or give --force\n",
+                 what.c_str(), a.run_dir.c_str());
+    return rig::kExitRejected;
   }
   rig::Calibration cal;
   cal.method = a.method;

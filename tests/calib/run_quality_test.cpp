@@ -251,12 +251,15 @@ TEST(UnfitImuSamples, OnlyUnfitFlagsInsideAStepAreNamed) {
 }
 
 // GIVEN the honest run with imu_status.csv: the temperature bit in step 2's
-//       dwell and a gyro fault in step 6's dwell (step 7's alignment)
+//       dwell and a gyro fault in step 6's dwell (step 7's alignment); and
+//       an outlier in step 10
 // WHEN solved
-// THEN rigcal names the fault by its line, exits 3 and writes nothing;
-//      forced, it writes the calibration marked forced and lists it
+// THEN rigcal names the fault by its line and both findings, exits 3 and
+//      writes nothing; forced, it writes the calibration marked forced and
+//      lists the fault
 TEST(RigcalSolve, SamplesTheImuFlagsUnfitExitThreeUnlessForced) {
-  const rig::Run run = noisy_paper_run();
+  rig::Run run = noisy_paper_run();
+  run.imu[mid_dwell_index(run, 9)].dv_b.z() = 1e5;  // and an outlier: both are named
   const fs::path dir = write_run(run, "solve-unfit");
   const auto t = [&](size_t i) { return run.imu[i].t_s; };
   const size_t fault = mid_dwell_index(run, 5), temp = mid_dwell_index(run, 1);
@@ -283,7 +286,11 @@ TEST(RigcalSolve, SamplesTheImuFlagsUnfitExitThreeUnlessForced) {
   EXPECT_EQ(rc, 3) << out;
   EXPECT_NE(out.find("imu_status.csv:3: the IMU flagged 3 sample(s) gyro fault"), std::string::npos)
       << out;
-  EXPECT_NE(out.find("--force"), std::string::npos) << out;
+  EXPECT_NE(out.find("error: 1 outlier IMU sample(s) (--force solves with them replaced by "
+                     "their neighbours' mean); 1 run(s) of IMU samples flagged unfit (--force "
+                     "solves with them used as recorded)"),
+            std::string::npos)
+      << out;
   EXPECT_FALSE(fs::exists(cal));
   out = rigcal("solve -q --force " + dir.string() + " -o " + cal.string(), rc);
   EXPECT_EQ(rc, 0) << out;
