@@ -296,6 +296,17 @@ TEST(Hil, AnImuLateAgainstTheTableStillGetsItsWindowsAtRest) {
   EXPECT_GT(margin_s, 0.9);  // the 1-s settle, less a sample
 }
 
+/// Starts a run and watches it end without success (`rigctl watch` exits
+/// non-zero); returns its final outcome.json ({} when it did not start).
+json run_that_fails(RigFixture& rig) {
+  auto [rc, out] = rig.rigctl({"start"});
+  EXPECT_EQ(rc, 0) << out;
+  if (rc != 0) return json::object();
+  std::tie(rc, out) = rig.rigctl({"watch"}, 60s);
+  EXPECT_NE(rc, 0) << out;
+  return final_outcome(rig.runs() / newest_run_id(rig.runs()));
+}
+
 // GIVEN a table that reports in position while the IMU still turns for
 //       more than 30 s of sensor time (here: IMU samples 45 s late)
 // WHEN rigd runs the plan
@@ -306,12 +317,8 @@ TEST(Hil, ATableInPositionWhileTheImuStillTurnsAborts) {
   rig.start_emulator({"--imu-latency-s", "45"});
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
-  auto [rc, out] = rig.rigctl({"start"});
-  ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = rig.rigctl({"watch"}, 60s);
-  EXPECT_NE(rc, 0) << out;
+  const json oc = run_that_fails(rig);
   const fs::path dir = rig.runs() / newest_run_id(rig.runs());
-  const json oc = final_outcome(dir);
   EXPECT_EQ(oc["state"], "aborted") << oc;
   EXPECT_NE(oc.value("reason", "").find("turntable: reports in position but the IMU still turns"),
             std::string::npos)
@@ -393,11 +400,7 @@ TEST(Hil, APreflightCountsTheImuRateExactly) {
   rig.imu_rate_hz = 110;  // rigd's [rig] imu_rate_hz only
   rig.start_rigd();
   ASSERT_TRUE(rig.wait_ready()) << rig.rigd->output();
-  auto [rc, out] = rig.rigctl({"start"});
-  ASSERT_EQ(rc, 0) << out;
-  std::tie(rc, out) = rig.rigctl({"watch"}, 60s);
-  EXPECT_NE(rc, 0) << out;
-  const json oc = final_outcome(rig.runs() / newest_run_id(rig.runs()));
+  const json oc = run_that_fails(rig);
   EXPECT_EQ(oc.value("state", ""), "aborted") << oc;
   EXPECT_EQ(oc.value("reason", ""),
             "preflight: IMU delivers 100 samples per sensor second, expected 110 Hz (check [rig] "
